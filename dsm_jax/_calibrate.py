@@ -25,6 +25,7 @@ from ._compare import jax_filter, model_force
 from ._config import load_config, preset
 from ._curve import ReferenceCurve
 from ._errors import ConfigError
+from ._inputs import Input, apply, resolve
 from ._study import PARAMETERS, CurveSpec, Study, load_study
 
 # --- parameters ---------------------------------------------------------------------------
@@ -46,6 +47,8 @@ class Slot:
 def _slots(study: Study, components: tuple[str, ...], hard: bool) -> tuple[Slot, ...]:
     slots = []
     for p in study.parameters:
+        if p.fixed:
+            continue
         base = dict(name=p.name, lower=p.lower, upper=p.upper, log=p.log, initial=p.initial)
         if p.name in ("k_e", "t_f"):
             if not components:
@@ -95,29 +98,23 @@ def to_unconstrained(x, lower, upper, log):
 
 def _apply(model, slots, values):
     """The model with the slots' values put in (time shifts are handled per curve)."""
-    for slot, x in zip(slots, values, strict=True):
-        if slot.name in ("k_e", "t_f"):
-            where = (
-                (lambda m: m.projectile.components.stiffness)
-                if slot.name == "k_e"
-                else (lambda m: m.projectile.components.duration)
+    pairs = [(Input(s.label, s.name, None, s.index), x) for s, x in zip(slots, values, strict=True)]
+    pairs = [(inp, x) for inp, x in pairs if inp.quantity != "time_shift"]
+    return apply(model, None, [p[0] for p in pairs], [p[1] for p in pairs])[0]
+
+
+def _fixed(study: Study, model):
+    """The model with the study's fixed parameters (`value = ...`) put in."""
+    names = model.projectile.components.names
+    fixed = [p for p in study.parameters if p.fixed]
+    for p in fixed:
+        if p.component is not None and p.component not in names:
+            raise ConfigError(
+                f"parameters.{p.name}.component = {p.component!r}: no such component (components: {list(names)})"
             )
-            old = where(model)
-            new = jnp.full_like(old, x) if slot.index is None else old.at[slot.index].set(x)
-            model = eqx.tree_at(where, model, new)
-        elif slot.name == "x_plas":
-            model = eqx.tree_at(lambda m: m.x_plas, model, x)
-        elif slot.name == "burst_scale":
-            model = eqx.tree_at(lambda m: m.projectile.structure.burst_scale, model, x)
-        elif slot.name == "mass_scale":
-            model = eqx.tree_at(lambda m: m.projectile.structure.mass_scale, model, x)
-        elif slot.name == "k_t":
-            model = eqx.tree_at(lambda m: m.target.stiffness, model, x)
-        elif slot.name == "c_t":
-            model = eqx.tree_at(lambda m: m.target.damping, model, x)
-        elif slot.name == "m_t":
-            model = eqx.tree_at(lambda m: m.target.mass, model, x)
-    return model
+    inputs = [resolve(p.name if p.component is None else f"{p.name}[{p.component}]", model, f"parameters.{p.name}")
+              for p in fixed]  # fmt: skip
+    return apply(model, None, inputs, [p.initial for p in fixed])[0]
 
 
 def _shifts(slots, values, fixed):
@@ -282,7 +279,8 @@ def _build_problem(study: Study):
     for i, spec in enumerate(study.curves):
         key = _scenario_key(study, spec)
         if key not in scenarios:
-            scenarios[key] = load_config(key[1]) if key[0] == "config" else preset(key[1])
+            sc = load_config(key[1]) if key[0] == "config" else preset(key[1])
+            scenarios[key] = sc.replace(model=_fixed(study, sc.model))
         curve = read_study_curve(spec, i)
         curves.append(curve)
         groups.setdefault((key, curve.t.size, round(curve.dt, 15), spec.filter), []).append(i)
@@ -460,13 +458,13 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
         steps = int(steps)
         history = np.asarray(history)[:steps]
         if settings.polish:
-            polished, polished_u, _ = _levenberg_marquardt(problem, best_u, settings.tolerance, 50)
+            polished, polished_u, _ = _levenberg_marquardt(problem, best_u, settings.lm_tolerance, 50)
             better = np.asarray(polished) < np.asarray(best)
             best = np.where(better, np.asarray(polished), np.asarray(best))
             best_u = jnp.where(jnp.asarray(better)[:, None], polished_u, best_u)
     else:
         best, best_u, steps_per_start = _levenberg_marquardt(
-            problem, u0, settings.tolerance, settings.max_steps
+            problem, u0, settings.lm_tolerance, settings.max_steps
         )
         steps = int(np.max(np.asarray(steps_per_start)))
         history = np.asarray(best)[None, :]
@@ -497,6 +495,10 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
             **({"identifiability": reasons[i]} if reasons[i] else {}),
             "spread": {"min": float(np.min(x_all[:, i])), "max": float(np.max(x_all[:, i]))},
         }
+    for p in study.parameters:
+        if p.fixed:
+            label = p.name if p.component is None else f"{p.name}[{p.component}]"
+            parameters[label] = {"value": p.initial, "unit": PARAMETERS[p.name][1], "fixed": True}
     fitted = {key: _apply(sc.model, slots, jnp.asarray(x)) for key, sc in scenarios.items()}
     shifts = np.asarray(_shifts(slots, jnp.asarray(x), jnp.zeros(len(curves))))
     curve_reports, plot_data = [], []

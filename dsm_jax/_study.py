@@ -52,6 +52,8 @@ class ParameterSpec:
 
     `component` restricts `k_e`/`t_f` to one component; `per_component` gives each
     component its own value; `curve` restricts `time_shift` to one curve (index).
+    `fixed`: the parameter is set to `initial` (a `value = ...` key) and not fitted, e.g. a
+    `k_e` calibrated in an earlier study.
     """
 
     name: str
@@ -62,6 +64,7 @@ class ParameterSpec:
     component: str | None = None
     per_component: bool = False
     curve: int | None = None
+    fixed: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,8 +75,9 @@ class FitSettings:
       `"levenberg-marquardt"` (optimistix).
     - `starts`: starting points (the initial values plus a Latin hypercube or Sobol sample
       inside the bounds), optimised at once with `vmap`.
-    - `max_steps`; `tolerance`, `patience`: a start stops when its loss has not improved by
-      a relative `tolerance` for `patience` steps (Adam) or per optimistix's rtol/atol (LM).
+    - `max_steps`; `tolerance`, `patience`: an Adam start stops when its loss has not
+      improved by a relative `tolerance` for `patience` steps (the polish then converges it);
+      `lm_tolerance`: optimistix's rtol/atol for Levenberg-Marquardt (method and polish).
     - `learning_rate`: Adam's initial step in the transformed (logit) coordinates.
     - `polish`: after Adam, a few Levenberg-Marquardt steps from each start's best point.
     - `peak_weight`: extra weight `1 + peak_weight (F/F_peak)^2` on the samples near peaks.
@@ -83,8 +87,9 @@ class FitSettings:
     starts: int = 8
     max_steps: int = 2000
     learning_rate: float = 0.1
-    tolerance: float = 1e-6
-    patience: int = 30
+    tolerance: float = 1e-4
+    patience: int = 20
+    lm_tolerance: float = 1e-6
     polish: bool = True
     peak_weight: float = 0.0
     sampling: str = "lhs"
@@ -179,8 +184,10 @@ def _parameter(name, raw, where, n_curves) -> ParameterSpec:
         raise ConfigError(
             f"{where}: unknown parameter {name!r} (free parameters: {', '.join(PARAMETERS)}){hint}"
         )
-    check_keys(raw, {"initial", "bounds", "component", "per_component", "curve", "scale"}, where)
     kind, unit, log = PARAMETERS[name]
+    if "value" in raw:
+        return _fixed_parameter(name, raw, where, kind)
+    check_keys(raw, {"initial", "bounds", "component", "per_component", "curve", "scale"}, where)
     for key in ("initial", "bounds"):
         if key not in raw:
             raise ConfigError(f"{where}.{key}: missing (required)")
@@ -214,6 +221,20 @@ def _parameter(name, raw, where, n_curves) -> ParameterSpec:
         if isinstance(curve, bool) or not isinstance(curve, int) or not 0 <= curve < n_curves:
             raise ConfigError(f"{where}.curve = {curve!r}: must be a curve index in [0, {n_curves - 1}]")
     return ParameterSpec(name, initial, lower, upper, scale == "log", component, bool(per_component), curve)
+
+
+def _fixed_parameter(name, raw, where, kind) -> ParameterSpec:
+    """`[parameters.NAME] value = ...`: set, not fitted."""
+    check_keys(raw, {"value", "component"}, where)
+    if name == "time_shift":
+        raise ConfigError(f"{where}.value: a fixed time shift belongs in study.curve.time_shift")
+    value = to_si(f"{where}.value", raw["value"], kind)
+    if value < 0:
+        raise ConfigError(f"{where}.value = {raw['value']!r}: must be >= 0 (a {kind} cannot be negative)")
+    component = raw.get("component")
+    if component is not None and name not in ("k_e", "t_f"):
+        raise ConfigError(f"{where}: component only applies to k_e and t_f")
+    return ParameterSpec(name, value, value, value, False, component, fixed=True)
 
 
 def _fit(raw) -> FitSettings:
@@ -264,11 +285,13 @@ def study_from_dict(data: dict, base: Path, source: Path | None = None) -> Study
         raise ConfigError("study.curve: needs at least one [[study.curve]]")
     curves = tuple(_curve(c, f"study.curve[{i}]", base) for i, c in enumerate(curves_raw))
     params_raw = data.get("parameters", {})
-    if not isinstance(params_raw, dict) or not params_raw:
-        raise ConfigError("parameters: needs at least one free parameter ([parameters.k_e], ...)")
+    if not isinstance(params_raw, dict):
+        raise ConfigError("parameters: must be tables [parameters.k_e], ...")
     parameters = tuple(
         _parameter(name, p, f"parameters.{name}", len(curves)) for name, p in params_raw.items()
     )
+    if all(p.fixed for p in parameters):
+        raise ConfigError("parameters: needs at least one free parameter ([parameters.k_e], ...)")
     output = (base / raw["output"]).resolve() if "output" in raw else None
     return Study(config, raw.get("preset"), output, curves, parameters, _fit(data.get("fit", {})), source)
 

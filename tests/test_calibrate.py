@@ -136,3 +136,88 @@ def test_single_motor_recovery_and_identifiability(study_dir):
     assert report["parameters"]["k_e"]["unit"] == "N/m"
     assert report["curves"][0]["r2"] > 0.999
     assert (study_dir / "out" / "fit.png").stat().st_size > 10_000
+
+
+TRUTH = {"k_e": 9.0e6, "t_f": 0.125e-3, "x_plas": 11e-3, "burst_scale": 1.6, "time_shift": 20e-6}
+
+RECOVERY_STUDY = """
+[study]
+config = "{config}"
+
+[[study.curve]]
+file = "curve.csv"
+velocity = "107.4 m/s"
+
+[parameters.k_e]
+initial = "20000 kN/m"
+bounds = ["2000 kN/m", "50000 kN/m"]
+[parameters.t_f]
+initial = "0.06 ms"
+bounds = ["0.03 ms", "0.3 ms"]
+[parameters.x_plas]
+initial = "2 mm"
+bounds = ["0 mm", "20 mm"]
+[parameters.burst_scale]
+initial = 0.5
+bounds = [0.2, 5.0]
+[parameters.time_shift]
+initial = "0 ms"
+bounds = ["-0.05 ms", "0.05 ms"]
+
+[fit]
+method = "{method}"
+starts = 6
+max_steps = {max_steps}
+"""
+
+
+@pytest.fixture(scope="module")
+def recovery_dir(tmp_path_factory):
+    """A substitute-structure curve made by the model with known parameters, first contact
+    20 us after t = 0, plus white noise of 0.05 % of the peak (seeded). The noise is chosen so that the 2 %
+    band is >= 5 Gauss-Newton standard errors of every parameter: the burst-load scale, seen
+    only through the ~1.5 kN crush plateau, is the least determined (stderr 0.6 % at 0.1 %
+    noise, 6 % at 1 % noise, where the data no longer pin it to 2 %)."""
+    import dataclasses
+
+    folder = tmp_path_factory.mktemp("recovery")
+    sc = dsm_jax.load_config(ROOT / "reference_curves" / "substitute.toml")
+    model = sc.model
+    comp = model.projectile.components
+    comp = dataclasses.replace(
+        comp,
+        stiffness=jnp.full_like(comp.stiffness, TRUTH["k_e"]),
+        duration=jnp.full_like(comp.duration, TRUTH["t_f"]),
+    )
+    structure = dataclasses.replace(model.projectile.structure, burst_scale=jnp.asarray(TRUTH["burst_scale"]))
+    projectile = dataclasses.replace(model.projectile, components=comp, structure=structure)
+    model = dataclasses.replace(model, projectile=projectile, x_plas=jnp.asarray(TRUTH["x_plas"]))
+    t = np.arange(0, 1.2e-3 + 1e-9, 2e-6)
+    shift = TRUTH["time_shift"]
+    pred = dsm_jax.simulate(sc.replace(model=model), 107.4, t[t >= shift] - shift, warn=False)
+    f = np.zeros_like(t)
+    f[t >= shift] = pred.force
+    rng = np.random.default_rng(7)
+    f += 5e-4 * f.max() * rng.standard_normal(t.size)
+    write_curve(folder / "curve.csv", t, f)
+    return folder
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("method", "max_steps"), [("adam", 2000), ("levenberg-marquardt", 200)])
+def test_recovery_with_noise_and_shift_from_poor_starts(recovery_dir, method, max_steps):
+    """Every free parameter within 2 % from >= 3 starts (the given one is poor: 2x off)."""
+    path = recovery_dir / f"{method}.toml"
+    path.write_text(
+        RECOVERY_STUDY.format(config=(ROOT / "reference_curves" / "substitute.toml").as_posix(), method=method,
+                              max_steps=max_steps)
+    )  # fmt: skip
+    result = dsm_jax.calibrate(path)
+    for name, value in TRUTH.items():
+        fitted = result.parameters[name]
+        assert fitted["value"] == pytest.approx(value, rel=2e-2), name
+        # The error bars are honest: the truth lies within 4 standard errors.
+        assert abs(fitted["value"] - value) < 4 * fitted["stderr"], name
+    hits = [s for s in result.starts if all(abs(s["values"][k] / v - 1) < 2e-2 for k, v in TRUTH.items())]
+    assert len(hits) >= 3
+    assert result.curves[0]["r2"] > 0.99
