@@ -19,8 +19,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
+from . import _optimise
 from ._compare import jax_filter, model_force
 from ._config import load_config, preset
 from ._curve import ReferenceCurve
@@ -328,75 +328,17 @@ def _build_problem(study: Study):
     return problem, curves, scenarios
 
 
-@eqx.filter_jit
-def _adam(problem: _Problem, u0, learning_rate, tolerance, max_steps: int, patience: int):
-    schedule = optax.exponential_decay(learning_rate, transition_steps=max_steps, decay_rate=0.02)
-    optimiser = optax.adam(schedule)
-    value_and_grad = jax.vmap(jax.value_and_grad(problem.loss))
-    n_starts = u0.shape[0]
-
-    def cond(carry):
-        step, _, _, _, _, stall, _ = carry
-        return (step < max_steps) & jnp.any(stall < patience)
-
-    def body(carry):
-        step, u, state, best, best_u, stall, history = carry
-        loss, grad = value_and_grad(u)
-        finite = jnp.isfinite(loss) & jnp.all(jnp.isfinite(grad), axis=1)
-        improved = finite & (loss < best * (1.0 - tolerance))
-        best_u = jnp.where((finite & (loss < best))[:, None], u, best_u)
-        best = jnp.where(finite & (loss < best), loss, best)
-        stall = jnp.where(improved, 0, jnp.where(finite, stall + 1, patience))
-        active = (stall < patience)[:, None]
-        grad = jnp.where(finite[:, None], grad, 0.0)
-        updates, state = optimiser.update(grad, state, u)
-        u = jnp.where(active, u + updates, u)
-        history = history.at[step].set(jnp.where(finite, loss, jnp.nan))
-        return step + 1, u, state, best, best_u, stall, history
-
-    carry = (
-        jnp.asarray(0),
-        u0,
-        optimiser.init(u0),
-        jnp.full((n_starts,), jnp.inf),
-        u0,
-        jnp.zeros((n_starts,), int),
-        jnp.full((max_steps, n_starts), jnp.nan),
-    )
-    step, _, _, best, best_u, _, history = jax.lax.while_loop(cond, body, carry)
-    return best, best_u, history, step
-
-
-def _forward_mode(problem: _Problem) -> _Problem:
-    """The problem with forward-mode solves (for Jacobians: Levenberg-Marquardt, Gauss-Newton)."""
-    models = tuple(dataclasses.replace(m, adjoint="forward") for m in problem.models)
-    return eqx.tree_at(lambda p: p.models, problem, models)
-
-
-@eqx.filter_jit
-def _levenberg_marquardt(problem: _Problem, u0, tolerance, max_steps: int):
-    import optimistix as optx
-
-    problem = _forward_mode(problem)
-
-    solver = optx.LevenbergMarquardt(rtol=tolerance, atol=tolerance)
-
-    def one(u):
-        sol = optx.least_squares(
-            lambda u, _: problem.residuals(u), solver, u, max_steps=max_steps, throw=False
-        )
-        return sol.value, sol.stats["num_steps"]
-
-    u, steps = jax.vmap(one)(u0)
-    loss = jax.vmap(problem.loss)(u)
-    return jnp.where(jnp.isfinite(loss), loss, jnp.inf), u, steps
-
-
-def _uncertainty(problem: _Problem, x: np.ndarray, slots):
-    """Gauss-Newton standard errors and correlations at `x` (physical units), or reasons why not."""
-    forward = _forward_mode(problem)
-    r = np.asarray(forward.residuals_physical(jnp.asarray(x)))
-    jac = np.asarray(jax.jacfwd(forward.residuals_physical)(jnp.asarray(x)))
+def _uncertainty(r: np.ndarray, jac_u: np.ndarray, u: np.ndarray, slots):
+    """Gauss-Newton standard errors and correlations (physical units) from the residuals `r`
+    and their Jacobian `jac_u` in the unconstrained coordinates `u`, or why they cannot be given."""
+    lower, upper, log = (np.array([getattr(s, k) for s in slots]) for k in ("lower", "upper", "log"))
+    x = np.asarray(to_physical(jnp.asarray(u), lower, upper, log))
+    sig = 1.0 / (1.0 + np.exp(-u))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        span = np.where(log, x * np.log(upper / lower), upper - lower)
+    dxdu = span * sig * (1.0 - sig)
+    at_bound = sig * (1.0 - sig) < 1e-8
+    jac = jac_u / np.where(at_bound, 1.0, dxdu)
     n, p = jac.shape
     widths = np.array([s.upper - s.lower for s in slots])
     scaled = jac * widths
@@ -405,16 +347,19 @@ def _uncertainty(problem: _Problem, x: np.ndarray, slots):
     reasons = [None] * p
     if n <= p:
         return stderr, ["fewer residuals than parameters"] * p, None
-    flat = norms <= 1e-9 * max(norms.max(), 1e-300)
-    sv = np.linalg.svd(scaled[:, ~flat], compute_uv=False) if np.any(~flat) else np.array([0.0])
+    flat = (norms <= 1e-9 * max(norms.max(), 1e-300)) & ~at_bound
+    for i in np.flatnonzero(at_bound):
+        reasons[i] = "at a bound: no Gauss-Newton standard error (widen the bounds to get one)"
+    free = ~flat & ~at_bound
+    sv = np.linalg.svd(scaled[:, free], compute_uv=False) if np.any(free) else np.array([0.0])
     cond = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
     for i in np.flatnonzero(flat):
         reasons[i] = "not identifiable: the curves do not depend on it"
     if cond > 1e10:
-        for i in np.flatnonzero(~flat):
+        for i in np.flatnonzero(free):
             reasons[i] = f"not identifiable: the sensitivities are (nearly) collinear (condition {cond:.2e})"
         return stderr, reasons, None
-    keep = np.flatnonzero(~flat)
+    keep = np.flatnonzero(free)
     j = jac[:, keep]
     sigma2 = float(r @ r) / (n - p)
     cov = sigma2 * np.linalg.inv(j.T @ j)
@@ -451,31 +396,35 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     settings = study.fit
     u0 = jnp.asarray(_initial_points(slots, settings, settings.seed))
     t_start = time.perf_counter()
+    polish_steps = 0
     if settings.method == "adam":
-        best, best_u, history, steps = _adam(
+        best, best_u, history, steps = _optimise.adam(
             problem, u0, settings.learning_rate, settings.tolerance, settings.max_steps, settings.patience
         )
-        steps = int(steps)
-        history = np.asarray(history)[:steps]
-        if settings.polish:
-            polished, polished_u, _ = _levenberg_marquardt(problem, best_u, settings.lm_tolerance, 50)
-            better = np.asarray(polished) < np.asarray(best)
-            best = np.where(better, np.asarray(polished), np.asarray(best))
-            best_u = jnp.where(jnp.asarray(better)[:, None], polished_u, best_u)
+        polish_steps = 50 if settings.polish else 0
     else:
-        best, best_u, steps_per_start = _levenberg_marquardt(
+        best, best_u, steps_per_start = _optimise.levenberg_marquardt(
             problem, u0, settings.lm_tolerance, settings.max_steps
         )
         steps = int(np.max(np.asarray(steps_per_start)))
         history = np.asarray(best)[None, :]
-    best = np.asarray(best)
+    # The polish (or, with polish_steps = 0, one evaluation) gives residuals and Jacobians.
+    polished, polished_u, r_all, jac_all, polish_steps = _optimise.polish(
+        problem, np.asarray(best_u), settings.lm_tolerance, polish_steps
+    )
+    better = np.isfinite(polished) & ~(polished >= np.asarray(best))
+    best = np.where(better, polished, np.asarray(best))
+    best_u = np.where(better[:, None], polished_u, np.asarray(best_u))
     elapsed = time.perf_counter() - t_start
     if not np.any(np.isfinite(best)):
         raise ConfigError("calibration: every start failed (non-finite loss): check bounds and curves")
     k = int(np.nanargmin(best))
     x_all = np.asarray(jax.vmap(problem.physical)(jnp.asarray(best_u)))
     x = x_all[k]
-    stderr, reasons, correlation = _uncertainty(problem, x, slots)
+    if not better[k]:  # the polish did not improve the best start: residuals at its own point
+        r_all, jac_all = (np.asarray(a) for a in _optimise.evaluate(problem, jnp.asarray(best_u))[:2])
+    stderr, reasons, correlation = _uncertainty(r_all[k], jac_all[k], best_u[k], slots)
+    model_curves = _model_curves(problem, r_all[k], len(curves))
     messages = []
     parameters = {}
     for i, s in enumerate(slots):
@@ -503,10 +452,8 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     shifts = np.asarray(_shifts(slots, jnp.asarray(x), jnp.zeros(len(curves))))
     curve_reports, plot_data = [], []
     for i, (spec, curve) in enumerate(zip(study.curves, curves, strict=True)):
-        key = _scenario_key(study, spec)
         shift = spec.time_shift + shifts[i]
-        f = model_force(fitted[key], spec.velocity, jnp.asarray(curve.t), shift)
-        f = np.asarray(jax_filter(spec.filter, curve.dt)(f))
+        f = model_curves[i]
         metrics = compare_curves(curve.t, f, curve)
         curve_reports.append({"file": str(spec.file), "velocity_m_s": spec.velocity, "time_shift_s": shift,
                               "filter": spec.filter, **metrics})  # fmt: skip
@@ -538,13 +485,26 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
         correlation=correlation,
         restitution=restitution,
         warnings=messages,
-        timing={"fit": elapsed, "steps": steps},
+        timing={"fit": elapsed, "steps": steps, "polish_steps": polish_steps},
         scenarios={str(k): v for k, v in fitted.items()},
         plot_data=plot_data,
     )
     if output is not None:
         result.write(output, force=force)
     return result
+
+
+def _model_curves(problem: _Problem, r: np.ndarray, n_curves: int) -> list:
+    """The fitted (filtered) model force of each curve, recovered from the residuals
+    `r = (model - data) * scale` (the weights are positive), in the study's curve order."""
+    out, k = [None] * n_curves, 0
+    for indices, data, scale in zip(problem.groups, problem.data, problem.scale, strict=True):
+        data, scale = np.asarray(data), np.asarray(scale)
+        rows = r[k : k + data.size].reshape(data.shape)
+        k += data.size
+        for j, i in enumerate(indices):
+            out[i] = data[j] + rows[j] / scale[j]
+    return out
 
 
 def _scenario_key(study: Study, spec: CurveSpec):
