@@ -447,7 +447,8 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     for p in study.parameters:
         if p.fixed:
             label = p.name if p.component is None else f"{p.name}[{p.component}]"
-            parameters[label] = {"value": p.initial, "unit": PARAMETERS[p.name][1], "fixed": True}
+            parameters[label] = {"value": p.initial, "unit": PARAMETERS[p.name][1], "stderr": None,
+                                "at_bound": False, "fixed": True}  # fmt: skip
     fitted = {key: _apply(sc.model, slots, jnp.asarray(x)) for key, sc in scenarios.items()}
     shifts = np.asarray(_shifts(slots, jnp.asarray(x), jnp.zeros(len(curves))))
     curve_reports, plot_data = [], []
