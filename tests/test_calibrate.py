@@ -221,3 +221,33 @@ def test_recovery_with_noise_and_shift_from_poor_starts(recovery_dir, method, ma
     hits = [s for s in result.starts if all(abs(s["values"][k] / v - 1) < 2e-2 for k, v in TRUTH.items())]
     assert len(hits) >= 3
     assert result.curves[0]["r2"] > 0.99
+
+
+def test_fixed_parameter_errors(study_dir):
+    text = STUDY + '\n[parameters.time_shift]\nvalue = "0.01 ms"\n'
+    with pytest.raises(ConfigError, match="time_shift.*study.curve.time_shift"):
+        dsm_jax.calibrate(write_study(study_dir, text))
+    text = STUDY.replace('[parameters.k_e]\ninitial = "10000 kN/m"\nbounds = ["2000 kN/m", "50000 kN/m"]',
+                         '[parameters.k_e]\nvalue = "-5 kN/m"')  # fmt: skip
+    with pytest.raises(ConfigError, match="parameters.k_e.value.*>= 0"):
+        dsm_jax.calibrate(write_study(study_dir, text))
+    text = STUDY.replace('[parameters.k_e]\ninitial = "10000 kN/m"\nbounds = ["2000 kN/m", "50000 kN/m"]',
+                         '[parameters.k_e]\nvalue = "12701.2 kN/m"\ncomponent = "rotor"')  # fmt: skip
+    with pytest.raises(ConfigError, match="rotor.*no such component"):
+        dsm_jax.calibrate(write_study(study_dir, text))
+
+
+@pytest.mark.slow
+def test_fixed_stiffness_leaves_duration_to_fit(study_dir):
+    """k_e fixed at its true value (value = ...): t_f alone is fitted and recovered."""
+    text = STUDY.replace('[parameters.k_e]\ninitial = "10000 kN/m"\nbounds = ["2000 kN/m", "50000 kN/m"]',
+                         '[parameters.k_e]\nvalue = "12701.2 kN/m"')  # fmt: skip
+    result = dsm_jax.calibrate(write_study(study_dir, text))
+    assert result.parameters["k_e"] == {
+        "value": pytest.approx(12701.2e3),
+        "unit": "N/m",
+        "stderr": None,
+        "at_bound": False,
+        "fixed": True,
+    }
+    assert result.parameters["t_f"]["value"] == pytest.approx(0.107e-3, rel=1e-3)
