@@ -26,6 +26,8 @@ from ._classify import (  # noqa: E402
 )
 from ._config import load_config, preset, preset_names, scenario_from_dict  # noqa: E402
 from ._curve import ReferenceCurve  # noqa: E402
+from ._design import DesignResult, minimise_peak_force  # noqa: E402
+from ._envelope import plot_envelope, plot_heatmap  # noqa: E402
 from ._errors import ConfigError, CurveWarning, DurationWarning, SolveError, ValidityWarning  # noqa: E402
 from ._filters import (  # noqa: E402
     butterworth_filter,
@@ -48,10 +50,30 @@ from ._projectile import (  # noqa: E402
 )
 from ._readers import read_curve  # noqa: E402
 from ._scenario import Prediction, Scenario, astype, estimate_duration, simulate, time_grid  # noqa: E402
+from ._sensitivity import (  # noqa: E402
+    LocalSensitivity,
+    local_sensitivity,
+    plot_tornado,
+    plot_velocity_sensitivity,
+    velocity_sensitivity,
+)
+from ._sensitivity_study import SensitivityStudy, load_sensitivity_study, run_sensitivity_study  # noqa: E402
 from ._simulate import ImpactSolution, force_solver, solve  # noqa: E402
 from ._smooth import smooth_step  # noqa: E402
+from ._sobol import (  # noqa: E402
+    GlobalSensitivity,
+    Normal,
+    SampleSizeWarning,
+    SobolIndices,
+    Uniform,
+    global_sensitivity,
+    saltelli_sample,
+    sobol_indices,
+)
 from ._spring_mass import one_dof_force, two_dof_hertz  # noqa: E402
 from ._study import Study, load_study  # noqa: E402
+from ._sweep import classify_cases, evaluate_cases, study_grid  # noqa: E402
+from ._sweep_study import SweepStudy, load_sweep, merge_tables, run_sweep, sweep_from_dict  # noqa: E402
 from ._target import DeformableTarget, RigidTarget  # noqa: E402
 
 __version__ = "0.1.0"
@@ -64,18 +86,27 @@ __all__ = [
     "ConfigError",
     "CurveWarning",
     "DeformableTarget",
+    "DesignResult",
     "Distribution",
     "DroneStrikeModel",
     "DurationWarning",
+    "GlobalSensitivity",
     "ImpactSolution",
+    "LocalSensitivity",
+    "Normal",
     "Prediction",
     "Projectile",
     "ReferenceCurve",
     "RigidTarget",
+    "SampleSizeWarning",
     "Scenario",
     "Segment",
+    "SensitivityStudy",
+    "SobolIndices",
     "SolveError",
     "Study",
+    "SweepStudy",
+    "Uniform",
     "ValidityWarning",
     "align_at_contact",
     "astype",
@@ -90,28 +121,47 @@ __all__ = [
     "cfc_filter_jax",
     "check_curve",
     "classify",
+    "classify_cases",
     "compare_curves",
     "estimate_duration",
+    "evaluate_cases",
     "filter_curve",
     "find_peaks",
     "force_solver",
+    "global_sensitivity",
     "impulse",
     "koechlin_potapov",
     "load_config",
+    "load_sensitivity_study",
     "load_study",
+    "load_sweep",
+    "local_sensitivity",
     "make_projectile",
     "match_peaks",
+    "merge_tables",
+    "minimise_peak_force",
     "one_dof_force",
+    "plot_envelope",
+    "plot_heatmap",
+    "plot_tornado",
+    "plot_velocity_sensitivity",
     "preset",
     "preset_names",
     "r_squared",
     "read_curve",
     "remove_baseline",
     "resample",
+    "run_sensitivity_study",
+    "run_sweep",
+    "saltelli_sample",
     "scenario_from_dict",
     "simulate",
     "smooth_step",
+    "sobol_indices",
     "solve",
+    "study_grid",
+    "sweep_from_dict",
     "time_grid",
     "two_dof_hertz",
+    "velocity_sensitivity",
 ]

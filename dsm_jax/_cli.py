@@ -158,12 +158,102 @@ def _calibrate(args) -> int:
     print(f"{'parameter':>18} {'value':>12} {'stderr':>12} unit")
     for name, p in result.parameters.items():
         stderr = "n/a" if p["stderr"] is None else f"{p['stderr']:.4g}"
-        flag = "  (at bound)" if p["at_bound"] else ""
+        flag = "  (fixed)" if p.get("fixed") else "  (at bound)" if p["at_bound"] else ""
         print(f"{name:>18} {p['value']:12.6g} {stderr:>12} {p['unit']}{flag}")
     for c in result.curves:
         print(f"R^2 = {c['r2']:.4f}  impulse error {c['impulse_error']:+.2%}  {Path(c['file']).name}")
     print(f"loss {result.loss:.4g} after {result.timing['steps']} steps in {result.timing['fit']:.1f} s")
     print(f"wrote {output / 'report.json'} and {output / 'fit.png'}")
+    return 0
+
+
+def _sweep(args) -> int:
+    import dataclasses
+    import time
+
+    from ._envelope import plot_envelope, plot_heatmap
+    from ._sweep_study import check_output, load_sweep, parse_shard, run_sweep, shard_path, write_table
+
+    study = load_sweep(args.study)
+    shard = None if args.shard is None else parse_shard(args.shard)
+    output = Path(args.output) if args.output else study.output
+    if output is None:
+        raise ConfigError("sweep.output: missing; give it in [sweep] or pass --output FILE")
+    if shard is not None and not args.output:
+        output = shard_path(output, shard)
+    check_output(output, args.force, "--output" if args.output else "sweep.output")
+    study = dataclasses.replace(study, output=output)
+    if study.curves and output.suffix != ".npz":
+        raise ConfigError(f"output = {str(output)!r}: curves = true needs an .npz output")
+    for option in ("plot", "heatmap"):
+        path = getattr(args, option)
+        if path is not None and Path(path).exists() and not args.force:
+            raise ConfigError(f"--{option} = {path!r}: the file exists; pass --force to overwrite it")
+    if args.heatmap is not None and len(study.names) < 2:
+        raise ConfigError(f"--heatmap: needs two varied inputs (the study varies {list(study.names)})")
+    start = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        table = run_sweep(study, shard, progress=study.n_cases > study.chunk)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    write_table(table, output)
+    n = table["case_index"].size
+    elapsed = time.perf_counter() - start
+    print(
+        f"{n} cases in {elapsed:.1f} s ({n / elapsed:.0f} cases/s); {int((~table['valid']).sum())} outside "
+        f"the validity range; max peak force {np.nanmax(table['peak_force_N']) / 1e3:.4g} kN"
+    )
+    print(f"wrote {output}")
+    _sweep_plots(args, table, plot_envelope, plot_heatmap)
+    return 0
+
+
+def _sweep_plots(args, table, plot_envelope, plot_heatmap) -> None:
+    if args.plot is not None:
+        plot_envelope(table, args.plot)
+        print(f"wrote {args.plot}")
+    if args.heatmap is not None:
+        x, y = list(table)[2:4]  # the columns of the first two varied inputs, after case_index, case
+        plot_heatmap(table, args.heatmap, x, y)
+        print(f"wrote {args.heatmap}")
+
+
+def _sweep_merge(args) -> int:
+    from ._envelope import plot_envelope
+    from ._sweep_study import check_output, load_sweep, merge_tables, write_table
+
+    study = load_sweep(args.study)
+    output = Path(args.output) if args.output else study.output
+    if output is None:
+        raise ConfigError("sweep.output: missing; give it in [sweep] or pass --output FILE")
+    check_output(output, args.force, "--output" if args.output else "sweep.output")
+    table = merge_tables(study, args.parts)
+    write_table(table, output)
+    print(f"merged {len(args.parts)} parts, {table['case_index'].size} cases; wrote {output}")
+    if args.plot is not None:
+        plot_envelope(table, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _sensitivity(args) -> int:
+    from ._sensitivity_study import load_sensitivity_study, run_sensitivity_study
+
+    study = load_sensitivity_study(args.study)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        report = run_sensitivity_study(study, output=args.output, force=args.force)
+    for message in sorted({str(w.message) for w in caught}):
+        print(f"warning: {message}", file=sys.stderr)
+    for out, row in report["elasticities"].items():
+        cells = "  ".join(f"{k} {'n/a' if v is None else f'{v:+.3f}'}" for k, v in row.items())
+        print(f"{out:>22}: {cells}")
+    for out, ix in report.get("sobol", {}).items():
+        cells = "  ".join(f"{k} {'n/a' if v is None else f'{v:.3f}'}" for k, v in ix["ST"].items())
+        print(f"{'ST ' + out:>22}: {cells}")
+    output = Path(args.output) if args.output else study.output
+    print(f"wrote {output} and {', '.join(report['plots'].values())}")
     return 0
 
 
@@ -209,6 +299,29 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--output", help="output folder (default: the study's output)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     p.set_defaults(run=_calibrate)
+
+    p = sub.add_parser("sweep", help="batched predictions over a grid or sample of inputs (CSV or .npz)")
+    p.add_argument("study", help="sweep study file (TOML, [sweep] table)")
+    p.add_argument("--output", help="output file, .csv or .npz (default: the study's output)")
+    p.add_argument("--shard", metavar="I/N", help="run only shard I (from 0) of N; merge with sweep-merge")
+    p.add_argument("--plot", metavar="FILE.png", help="load envelope: peak force against velocity")
+    p.add_argument("--heatmap", metavar="FILE.png", help="peak force over the first two varied inputs")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(run=_sweep)
+
+    p = sub.add_parser("sweep-merge", help="merge the shard outputs of `sweep --shard` into one table")
+    p.add_argument("study", help="the sweep study file the shards ran")
+    p.add_argument("parts", nargs="+", help="the shard outputs (.csv or .npz)")
+    p.add_argument("--output", help="merged output file (default: the study's output)")
+    p.add_argument("--plot", metavar="FILE.png", help="load envelope of the merged table")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(run=_sweep_merge)
+
+    p = sub.add_parser("sensitivity", help="local derivatives, elasticities and Sobol indices (JSON, plots)")
+    p.add_argument("study", help="sensitivity study file (TOML, [sensitivity] table)")
+    p.add_argument("--output", help="JSON report (default: the study's output); plots beside it")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(run=_sensitivity)
 
     p = sub.add_parser("presets", help="list the shipped presets")
     p.set_defaults(run=_presets)
