@@ -251,3 +251,17 @@ def test_fixed_stiffness_leaves_duration_to_fit(study_dir):
         "fixed": True,
     }
     assert result.parameters["t_f"]["value"] == pytest.approx(0.107e-3, rel=1e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="model-form error: the virtual-test motor pulse is elastic-plastic (linear rise, sharp "
+    "unloading) and the second motor gives a double peak; the best DSM fit reaches R^2 = 0.83 "
+    "(calibration/README.md)",
+)
+def test_virtual_substitute_curve_reaches_r2_09():
+    """The calibration issue's target on the substitute-structure virtual test (every DSM
+    parameter of the case free): R^2 >= 0.9. Not met; strict, so a change that meets it shows."""
+    result = dsm_jax.calibrate(ROOT / "calibration" / "substitute_per_motor.toml")
+    assert result.curves[0]["r2"] >= 0.9
