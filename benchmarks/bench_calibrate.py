@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from readme_section import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -158,14 +159,7 @@ def main():
     table = "\n".join(lines)
     print(table)
     if args.write:
-        readme = ROOT / "benchmarks" / "README.md"
-        text = readme.read_text()
-        begin, end = "<!-- calibrate:begin -->", "<!-- calibrate:end -->"
-        if begin not in text:
-            text += f"\n## Calibration (`bench_calibrate.py`)\n\n{begin}\n{end}\n"
-        head, rest = text.split(begin)
-        _, tail = rest.split(end)
-        readme.write_text(f"{head}{begin}\n{table}\n{end}{tail}")
+        write_section("calibrate", table, "Calibration (`python benchmarks/bench_calibrate.py --write`)")
 
 
 if __name__ == "__main__":

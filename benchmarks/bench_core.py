@@ -19,6 +19,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from readme_section import write_section
 
 import dsm_jax
 
@@ -133,12 +134,7 @@ def main():
     table = "\n".join(lines)
     print(table)
     if args.write:
-        readme = ROOT / "benchmarks" / "README.md"
-        text = readme.read_text()
-        begin, end = "<!-- core:begin -->", "<!-- core:end -->"
-        head, rest = text.split(begin)
-        _, tail = rest.split(end)
-        readme.write_text(f"{head}{begin}\n{table}\n{end}{tail}")
+        write_section("core", table, "Core model (`python benchmarks/bench_core.py --write`)")
 
 
 if __name__ == "__main__":

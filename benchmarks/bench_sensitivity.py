@@ -21,6 +21,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from readme_section import write_section
 
 import dsm_jax
 
@@ -31,7 +32,6 @@ from sharp_reference import sharp_simulate  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 INPUTS = ["velocity", "k_e", "t_f", "x_plas", "burst_scale", "mass[motor 1]", "position[motor 2]"]
-BEGIN, END = "<!-- sensitivity:start -->", "<!-- sensitivity:end -->"
 
 
 def _perturbed(case, velocity, name, delta):
@@ -124,19 +124,9 @@ def main():
     table = "\n".join(lines)
     print(table)
     if args.write:
-        readme = ROOT / "benchmarks" / "README.md"
-        text = readme.read_text(encoding="utf-8")
-        if BEGIN in text:
-            head, rest = text.split(BEGIN)
-            tail = rest.split(END, 1)[1]
-        else:
-            head = text.rstrip("\n") + (
-                "\n\n## Local sensitivities (`python benchmarks/bench_sensitivity.py --write`)\n\n"
-                "Seconds for a full table of derivatives and elasticities (docs/sensitivity.md) against\n"
-                "central differences of the sharp scipy model, the user's alternative.\n\n"
-            )
-            tail = "\n"
-        readme.write_text(f"{head}{BEGIN}\n{table}\n{END}{tail}", encoding="utf-8")
+        write_section(
+            "sensitivity", table, "Local sensitivities (`python benchmarks/bench_sensitivity.py --write`)"
+        )
 
 
 if __name__ == "__main__":

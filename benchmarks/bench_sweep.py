@@ -30,6 +30,7 @@ from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
+from readme_section import write_section  # noqa: E402
 
 import dsm_jax  # noqa: E402
 
@@ -130,16 +131,7 @@ def main():
     table = "\n".join(lines)
     print(table)
     if ARGS.write:
-        readme = ROOT / "benchmarks" / "README.md"
-        text = readme.read_text()
-        begin, end = "<!-- sweep:start -->", "<!-- sweep:end -->"
-        if begin not in text:
-            text += (
-                f"\n## Batched predictions (`python benchmarks/bench_sweep.py --write`)\n\n{begin}\n{end}\n"
-            )
-        head, rest = text.split(begin)
-        _, tail = rest.split(end)
-        readme.write_text(f"{head}{begin}\n{table}\n{end}{tail}")
+        write_section("sweep", table, "Batched predictions (`python benchmarks/bench_sweep.py --write`)")
 
 
 if __name__ == "__main__":
