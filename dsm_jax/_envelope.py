@@ -89,9 +89,11 @@ def plot_envelope(table: dict, path, *, output: str = "peak_force_N", title: str
         ax.axvspan(edges[i], edges[i + 1], color="0.5", alpha=0.15, lw=0, label=name)
     ax.set_xlabel("impact velocity [m/s]")
     ax.set_ylabel(_label(output).replace("[N]", "[kN]"))
+    lines = [title] if title else []
     if others:
-        title = f"{title}  (envelope and range over {', '.join(others)})".strip()
-    ax.set_title(f"{title}\n(dotted: outside the validity range)".strip(), fontsize=10)
+        lines.append(f"line: maximum, band: range over {', '.join(others)}")
+    lines.append("dotted: outside the validity range")
+    ax.set_title("\n".join(lines), fontsize=10)
     ax.set_ylim(bottom=0)
     ax.set_xlim(everywhere.min(), everywhere.max())
     ax.grid(alpha=0.3)
