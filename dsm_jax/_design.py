@@ -27,6 +27,7 @@ import numpy as np
 import optax
 
 from . import _inputs
+from ._classify import classify, warn_if_invalid
 from ._errors import ConfigError
 from ._scenario import Scenario, time_grid
 from ._simulate import solve
@@ -45,6 +46,8 @@ class DesignResult:
     - `initial_mass_kg`, `total_mass_kg`: total projectile mass of both.
     - `history`: per step, `peak_N` (true) and `smooth_peak_N` (the objective).
     - `temperature_N`: `T` of the smooth max; `model`: the best design's model.
+    - `classification`: soft/hard class and validity of the best design at the velocity (a
+      [`ValidityWarning`][] says when it left the validity range, e.g. `v_ls` above `v_i`).
     """
 
     inputs: tuple[str, ...]
@@ -58,6 +61,7 @@ class DesignResult:
     history: dict
     temperature_N: float
     model: object
+    classification: object = None
 
     def as_dict(self) -> dict:
         return {
@@ -146,6 +150,14 @@ def _programs(inputs: tuple, inequality: bool, has_mass: bool, learning_rate: fl
         (smooth, peak), grad = jax.value_and_grad(smooth_peak, has_aux=True)(
             u, model, velocity, low, high, ts, temperature
         )
+        if has_mass:
+            # Along the constraint's tangent only: Adam's per-coordinate scaling would
+            # otherwise move two masses alike and the projection take it back, so no mass
+            # would move from one component to another.
+            along = jnp.dot(grad, w) / jnp.dot(w, w)
+            tangent = grad - along * w
+            active = (jnp.dot(w, u) >= c - 1e-9 * jnp.sum(w)) & (along < 0) if inequality else True
+            grad = jnp.where(active, tangent, grad)
         # the objective in units of T: Adam is scale invariant, but its epsilon is not
         updates, state = optimiser.update(grad / temperature, state, u)
         return project(optax.apply_updates(u, updates), w, c), state, smooth, peak
@@ -272,4 +284,12 @@ def minimise_peak_force(
         history={"peak_N": np.asarray(peak_hist), "smooth_peak_N": np.asarray(smooth_hist)},
         temperature_N=float(temp),
         model=best_model,
+        classification=_classified(best_model, scenario, velocity),
     )
+
+
+def _classified(model, scenario: Scenario, velocity: float):
+    """Classification of a design, with a ValidityWarning when it is outside the range."""
+    result = classify(model, scenario.classification, float(velocity))
+    warn_if_invalid(result)
+    return result

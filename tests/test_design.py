@@ -41,13 +41,15 @@ def test_bounds_hold_and_peak_decreases(scenario, result):
     high = np.asarray([b[1] for b in BOUNDS.values()])
     assert np.all(result.design >= low - 1e-15) and np.all(result.design <= high + 1e-15)
     assert result.peak_N < 0.99 * result.initial_peak_N
-    # the reported peaks are true grid maxima of the designs' force curves
+    # the reported peaks are true grid maxima of the designs' force curves; the design's
+    # traced inputs and this concrete model can differ in the last bit, which can flip a
+    # step-size decision: the two then agree to the solver's tolerance (rtol 1e-6)
     for x, peak in ((result.initial, result.initial_peak_N), (result.design, result.peak_N)):
         model, v = dsm_jax._inputs.apply(
             scenario.model, 107.4, [dsm_jax._inputs.resolve(n, scenario.model) for n in BOUNDS], x
         )
         force = dsm_jax.simulate(scenario.replace(model=model), v, warn=False).force
-        assert np.max(force) == pytest.approx(peak, rel=1e-9)
+        assert np.max(force) == pytest.approx(peak, rel=1e-6)
     # the smooth objective bounds the true peak from above by at most T log n
     n = dsm_jax.time_grid(scenario).size
     gap = result.history["smooth_peak_N"] - result.history["peak_N"]
