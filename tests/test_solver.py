@@ -36,13 +36,13 @@ def test_chunk_size_does_not_change_results(scenario):
         model=dataclasses.replace(scenario.model, rtol=1e-10, atol=1e-12, max_steps=8192)
     )
     v = np.linspace(85.0, 150.0, 7)
-    whole = dsm_jax.simulate(scenario, velocity=v)
+    whole = dsm_jax.simulate(scenario, velocity=v, warn=False)  # 85 m/s outlasts 1.5 ms: not the point
     import dsm_jax._scenario as sc_module
 
     old = sc_module.CHUNK
     try:
         sc_module.CHUNK = 3  # 7 velocities: chunks of 3, 3 and 1 padded to 3
-        chunked = dsm_jax.simulate(scenario, velocity=v)
+        chunked = dsm_jax.simulate(scenario, velocity=v, warn=False)
     finally:
         sc_module.CHUNK = old
     np.testing.assert_allclose(chunked.force, whole.force, rtol=0, atol=1e-8 * np.max(whole.force))
