@@ -1,4 +1,5 @@
-"""The `dsm-jax` command line: `predict`, `classify`, `compare`, `calibrate`, `presets`."""
+"""The `dsm-jax` command line: `predict`, `classify`, `compare`, `calibrate`, `sweep`, `sweep-merge`,
+`sensitivity`, `presets`."""
 
 import argparse
 import csv
