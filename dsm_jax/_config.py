@@ -49,6 +49,9 @@ _SCHEMA = {
         "mass_scale",
         "rtol",
         "atol",
+        "pcoeff",
+        "icoeff",
+        "contact_weight",
         "max_steps",
     },
     "target": {"type", "gamma", "xi", "mass", "stiffness", "damping"},
@@ -193,7 +196,7 @@ def _model_options(raw: dict) -> dict:
     for key in ("relative_velocity", "target_load", "adjoint"):
         if key in raw:
             options[key] = _string(raw, key, where)
-    for key in ("rtol", "atol"):
+    for key in ("rtol", "atol", "pcoeff", "icoeff", "contact_weight"):
         if key in raw:
             options[key] = to_si(f"{where}.{key}", raw[key], "dimensionless")
     if "max_steps" in raw:

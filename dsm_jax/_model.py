@@ -41,6 +41,13 @@ class DroneStrikeModel(eqx.Module):
     - `target_load`: `"full"` drives the target with the whole contact force (Newton's
       third law, the default) or `"aim_only"` with the AIM terms only (printed Eq. 7).
     - `rtol`, `atol`, `max_steps`: Dopri5 / PID controller settings (scaled variables).
+    - `pcoeff`, `icoeff`: the PID controller's proportional and integral gains; the
+      default (0, 1) is the plain integral controller, which takes the fewest steps
+      through the smoothed switches of the presets.
+    - `contact_weight`: weight of the contact states `tau_i`, `V_i` in the controller's
+      error norm. They integrate a switch (`hit_i`) that a step can straddle with both
+      embedded solutions wrong alike; weighting them 100x keeps the contact times
+      within ~0.5 us of the sharp model's on the presets (1x: up to 10 us).
     - `adjoint`: `"reverse"` (checkpoint every step: `jax.grad`, `jacrev`) or `"forward"`
       (`jax.jvp`, `jacfwd`, Levenberg-Marquardt).
     """
@@ -54,6 +61,9 @@ class DroneStrikeModel(eqx.Module):
     rtol: float = eqx.field(static=True, default=1e-6)
     atol: float = eqx.field(static=True, default=1e-10)
     max_steps: int = eqx.field(static=True, default=1024)
+    pcoeff: float = eqx.field(static=True, default=0.0)
+    icoeff: float = eqx.field(static=True, default=1.0)
+    contact_weight: float = eqx.field(static=True, default=100.0)
     adjoint: str = eqx.field(static=True, default="reverse")
 
     def __check_init__(self):
@@ -72,6 +82,9 @@ class DroneStrikeModel(eqx.Module):
         _check.in_range("model.smoothing", self.smoothing, 0.0, 0.1, "must lie in [0, 0.1]")
         _check.require(self.rtol > 0, "model.rtol", self.rtol, "must be > 0")
         _check.require(self.atol > 0, "model.atol", self.atol, "must be > 0")
+        _check.require(self.pcoeff >= 0, "model.pcoeff", self.pcoeff, "must be >= 0")
+        _check.require(self.icoeff > 0, "model.icoeff", self.icoeff, "must be > 0")
+        _check.require(self.contact_weight > 0, "model.contact_weight", self.contact_weight, "must be > 0")
         _check.require(self.max_steps >= 16, "model.max_steps", self.max_steps, "must be >= 16")
         if self.adjoint not in ("reverse", "forward"):
             raise ConfigError(f"model.adjoint = {self.adjoint!r}: must be 'reverse' or 'forward'")
@@ -101,6 +114,11 @@ class DroneStrikeModel(eqx.Module):
         motion = [length, velocity, length, velocity, time] if self.hard else [length, velocity, time]
         scale = jnp.concatenate([jnp.stack(motion), jnp.full((n,), time), jnp.full((n,), 1.0) * velocity])
         return scale, time
+
+    def error_weights(self):
+        """Weight of each (scaled) state entry in the step-size controller's error norm."""
+        n = self.n_components
+        return jnp.concatenate([jnp.ones(self._n_motion), jnp.full((2 * n,), self.contact_weight)])
 
     def initial_state(self, velocity):
         """The physical state at first contact, `t = 0`."""

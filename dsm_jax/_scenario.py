@@ -5,6 +5,7 @@ import functools
 import math
 import warnings
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -176,7 +177,7 @@ def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str) -> N
         return
     v = _velocities(np.atleast_1d(velocities)[bad])
     codes = set(results[bad].tolist())
-    reason = "; ".join(sorted(str(type(sol.result)._index_to_message[c]) for c in codes if c != 0))
+    reason = "; ".join(sorted(str(diffrax.RESULTS._index_to_message[c]) for c in codes if c != 0))
     if not np.all(np.atleast_1d(finite)[bad]) and not reason:
         reason = "non-finite force (check the inputs)"
     raise SolveError(

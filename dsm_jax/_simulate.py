@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._dopri5 import UnrolledDopri5
 from ._model import DroneStrikeModel
 
 
@@ -126,12 +127,17 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
     k = 5 if model.hard else 3
     n_interp = x0.shape[0] if model.hard else k
 
+    weights = model.error_weights().astype(dtype)
+
+    def error_norm(error):
+        return jnp.sqrt(jnp.mean((weights * error) ** 2))
+
     def with_rates(t, x, args):
         return x[:n_interp], model.scaled_vector_field(t, x, args)[:n_interp]
 
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(model.scaled_vector_field),
-        diffrax.Dopri5(),
+        UnrolledDopri5(),
         t0=jnp.zeros_like(t1),
         t1=t1,
         dt0=1e-3 * jnp.ones_like(t1),
@@ -141,7 +147,12 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
             subs=[diffrax.SubSaveAt(t0=True, steps=True, fn=with_rates), diffrax.SubSaveAt(t1=True)]
         ),
         stepsize_controller=diffrax.PIDController(
-            rtol=model.rtol, atol=model.atol, pcoeff=0.2, icoeff=0.4, dtmax=0.05
+            rtol=model.rtol,
+            atol=model.atol,
+            pcoeff=model.pcoeff,
+            icoeff=model.icoeff,
+            dtmax=0.05,
+            norm=error_norm,
         ),
         max_steps=model.max_steps,
         adjoint=(

@@ -203,3 +203,15 @@ def max_rel_error(force, reference):
     """max |force - reference| / max |reference| (the error relative to the peak)."""
     force, reference = np.asarray(force), np.asarray(reference)
     return float(np.max(np.abs(force - reference)) / np.max(np.abs(reference)))
+
+
+def error_within_one_sample(force, reference):
+    """max_j min_{|j' - j| <= 1} |force_j - reference_j'| / max(reference).
+
+    A jump of the burst load lands on one output sample or the next as its time moves by
+    rounding (or by the smoothing); this metric does not count that as an error.
+    """
+    force, reference = np.asarray(force), np.asarray(reference)
+    padded = np.concatenate([reference[:1], reference, reference[-1:]])
+    neighbours = np.stack([padded[:-2], padded[1:-1], padded[2:]])
+    return np.max(np.min(np.abs(neighbours - force), axis=0)) / np.max(reference)

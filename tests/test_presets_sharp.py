@@ -11,17 +11,10 @@ times are checked directly (within 2 us).
 
 import numpy as np
 import pytest
-from helpers import case_from_model
+from helpers import case_from_model, error_within_one_sample
 from sharp_reference import sharp_simulate
 
 import dsm_jax
-
-
-def error_within_one_sample(force, reference):
-    """max_j min_{|j' - j| <= 1} |force_j - reference_j'| / max(reference)."""
-    padded = np.concatenate([reference[:1], reference, reference[-1:]])
-    neighbours = np.stack([padded[:-2], padded[1:-1], padded[2:]])
-    return np.max(np.min(np.abs(neighbours - force), axis=0)) / np.max(reference)
 
 
 def test_error_metric_is_strict_away_from_jumps():

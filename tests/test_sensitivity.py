@@ -83,10 +83,14 @@ def _check_against_central_differences(
     model = scenario.model
     tight = scenario.replace(model=dataclasses.replace(model, rtol=rtol, atol=ATOL, max_steps=8192))
     x = local.nominal
+    # The impulse depends on the burst scale with an elasticity of only ~6e-5: at the relative
+    # step 1e-5 its central difference is solver noise (measured -5.8e-4 ... -7.1e-4 N s across
+    # controller settings, the derivative -7.10e-4 +- 1e-6 in all), so that input steps 10x wider.
+    rel_step = np.where([n == "burst_scale" for n in names], 10 * REL_STEP, REL_STEP)
     steps = np.where(
         [n.startswith("position") or n == "x_plas" for n in names],
         0.01 * float(model.smoothing) * float(model.projectile.length),
-        REL_STEP * np.abs(x),
+        rel_step * np.abs(x),
     )
     rows = np.concatenate([x + np.diag(steps), x - np.diag(steps)])
     ts = dsm_jax.time_grid(scenario)

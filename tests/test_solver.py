@@ -56,3 +56,14 @@ def test_in_chunks_pads_and_trims():
     out = in_chunks(lambda x: {"a": x * 2, "b": x[:, None] + jnp.zeros(3)}, jnp.arange(5.0), chunk=2)
     np.testing.assert_array_equal(out["a"], 2 * np.arange(5.0))
     assert out["b"].shape == (5, 3)
+
+
+def test_step_limit_raises_a_solve_error_naming_the_cases(scenario):
+    """A solve that runs out of steps says so and names the velocities, never returns NaNs."""
+    import dataclasses
+
+    short = scenario.replace(model=dataclasses.replace(scenario.model, max_steps=16))
+    with pytest.raises(dsm_jax.SolveError, match=r"v_i = 107\.4 m/s: .*maximum number of solver steps"):
+        dsm_jax.simulate(short, warn=False)
+    with pytest.raises(dsm_jax.SolveError, match=r"v_i = 90, 107\.4 m/s: .*max_steps"):
+        dsm_jax.simulate(short, velocity=np.array([90.0, 107.4]), warn=False)
