@@ -3,8 +3,10 @@
 Symbols (MODEL.md sections 1-2): crushed length `s` [m], relative velocity `v = ds/dt`
 [m/s] of the uncrushed rear part, rigid mass `m(s)` [kg], burst load `P_c(s)` [N], mass per
 length `mu(s)` [kg/m]; for a deformable target the rear part's absolute velocity `u`,
-target displacement `y` and velocity `w`. Per component `i`: `tau_i`, the time since
-contact [s], and `V_i`, the relative velocity frozen at contact [m/s].
+target displacement `y` and velocity `w`. Per component `i`: `V_i`, the relative velocity
+frozen at contact [m/s], and (hard impact) `tau_i`, the time since contact [s]. In a soft
+impact the pulses do not act on the motion, so the contact times are found afterwards, where
+`s(t)` crosses each component's start (see `_simulate.py`), and need no state.
 
 The ODE is integrated in scaled variables (lengths by `L`, velocities by `v_i`, times by
 `L / v_i`) so that one tolerance fits every state and float32 stays usable.
@@ -44,10 +46,11 @@ class DroneStrikeModel(eqx.Module):
     - `pcoeff`, `icoeff`: the PID controller's proportional and integral gains; the
       default (0, 1) is the plain integral controller, which takes the fewest steps
       through the smoothed switches of the presets.
-    - `contact_weight`: weight of the contact states `tau_i`, `V_i` in the controller's
-      error norm. They integrate a switch (`hit_i`) that a step can straddle with both
-      embedded solutions wrong alike; weighting them 100x keeps the contact times
-      within ~0.5 us of the sharp model's on the presets (1x: up to 10 us).
+    - `contact_weight`: weight of the contact states (`V_i`; hard impact also `tau_i`) in
+      the controller's error norm. The smoothed contact switch changes them most, and a
+      step can straddle it with both embedded solutions wrong alike; weighted 100x the
+      steps resolve it: contact times within 0.05 us of the converged solution over
+      +-10 % of the presets' velocities (1x: up to 10 us).
     - `adjoint`: `"reverse"` (checkpoint every step: `jax.grad`, `jacrev`) or `"forward"`
       (`jax.jvp`, `jacfwd`, Levenberg-Marquardt).
     """
@@ -99,7 +102,7 @@ class DroneStrikeModel(eqx.Module):
         return self.projectile.components.count
 
     # --- state layout -------------------------------------------------------------------
-    # soft: [s, v, z, tau_1..n, V_1..n]; hard: [s, u, y, w, z, tau_1..n, V_1..n].
+    # soft: [s, v, z, V_1..n]; hard: [s, u, y, w, z, tau_1..n, V_1..n].
     # z is the time spent since the crush ended; it latches the end (no rebound).
 
     @property
@@ -112,30 +115,34 @@ class DroneStrikeModel(eqx.Module):
         time = length / velocity
         n = self.n_components
         motion = [length, velocity, length, velocity, time] if self.hard else [length, velocity, time]
-        scale = jnp.concatenate([jnp.stack(motion), jnp.full((n,), time), jnp.full((n,), 1.0) * velocity])
+        clocks = [jnp.full((n,), time)] if self.hard else []
+        scale = jnp.concatenate([jnp.stack(motion), *clocks, jnp.full((n,), 1.0) * velocity])
         return scale, time
 
     def error_weights(self):
         """Weight of each (scaled) state entry in the step-size controller's error norm."""
         n = self.n_components
-        return jnp.concatenate([jnp.ones(self._n_motion), jnp.full((2 * n,), self.contact_weight)])
+        n_contact = 2 * n if self.hard else n
+        return jnp.concatenate([jnp.ones(self._n_motion), jnp.full((n_contact,), self.contact_weight)])
 
     def initial_state(self, velocity):
         """The physical state at first contact, `t = 0`."""
         n = self.n_components
         zero = jnp.zeros_like(velocity)
         motion = [zero, velocity, zero, zero, zero] if self.hard else [zero, velocity, zero]
-        return jnp.concatenate(
-            [jnp.stack(motion), jnp.zeros((n,), velocity.dtype), jnp.full((n,), 1.0) * velocity]
-        )
+        clocks = [jnp.zeros((n,), velocity.dtype)] if self.hard else []
+        return jnp.concatenate([jnp.stack(motion), *clocks, jnp.full((n,), 1.0) * velocity])
 
     # --- physics ------------------------------------------------------------------------
 
+    def contact_thresholds(self):
+        """Crushed length at which each component is hit [m]: its start less its offset."""
+        comp = self.projectile.components
+        return comp.start - comp.offsets(self.x_plas)
+
     def _contact(self, s, velocity):
         """Smoothed indicator that the crush front has reached each component."""
-        comp = self.projectile.components
-        threshold = comp.start - comp.offsets(self.x_plas)
-        return smooth_step(s - threshold, self.smoothing * self.projectile.length)
+        return smooth_step(s - self.contact_thresholds(), self.smoothing * self.projectile.length)
 
     def _rigid_mass(self, s, hit):
         """`m(s) = integral_s^L mu + sum of components not yet hit`, floored [kg]."""
@@ -168,13 +175,14 @@ class DroneStrikeModel(eqx.Module):
     def _unpack(self, state):
         n = self.n_components
         k = self._n_motion
-        tau, V = state[k : k + n], state[k + n :]
         if self.hard:
+            tau, V = state[k : k + n], state[k + n :]
             s, u, y, w, z = state[0], state[1], state[2], state[3], state[4]
             v = u - self.target.normal_factor() * w
         else:
             s, v, z = state[0], state[1], state[2]
-            y = w = None
+            y = w = tau = None
+            V = state[k:]
         return s, v, z, y, w, tau, V
 
     def _aim(self, s, v, z, velocity):
@@ -206,7 +214,8 @@ class DroneStrikeModel(eqx.Module):
         else:
             dv = decel
             motion = [v * alive, decel, 1.0 - raw]
-        return jnp.concatenate([jnp.stack(motion), hit, (1.0 - hit) * dv])
+        clocks = [hit] if self.hard else []
+        return jnp.concatenate([jnp.stack(motion), *clocks, (1.0 - hit) * dv])
 
     def scaled_vector_field(self, t, x, args):
         """The vector field in scaled variables (for diffrax); `args = (v_i, *self.scales(v_i))`."""
@@ -214,7 +223,7 @@ class DroneStrikeModel(eqx.Module):
         return self.rates(x * scale, velocity) * time / scale
 
     def force(self, state, velocity):
-        """Normal contact force `P = f (P_c + mu v^2 + sum P_FM,i)` [N] at a physical state."""
+        """Normal contact force `P = f (P_c + mu v^2 + sum P_FM,i)` [N] at a hard-impact state."""
         s, v, z, _, _, tau, V = self._unpack(state)
         aim = self._aim(s, v, z, velocity)[3]
         return self.target.normal_factor() * (aim + jnp.sum(self.pulses(tau, V)))

@@ -25,6 +25,8 @@ class ImpactSolution(eqx.Module):
     - `target_displacement` [m]: `y(t)` (zeros for a rigid target).
     - `contact_time` [s], `contact_velocity` [m/s]: `t0_i` and `V_i` of each component
       (NaN where `reached` is false: the crush front never got there in the simulated time).
+      Soft impact: `t0_i` is where `s(t)` crosses the component's start (less its offset) on
+      the cubic interpolant of the solver's steps; hard impact: from the integrated `tau_i`.
     - `crush_end_time` [s]: first output time with `v <= 0` or `s >= L`, when the rear
       part stopped or was used up (NaN if not within `ts`).
     - `peak_force` [N], `peak_time` [s], `impulse` [N s] (trapezoid over `ts`),
@@ -103,6 +105,44 @@ def _hermite(t_steps, n_saved, y_steps, dy_steps, tq, uniform: bool = False):
     return c0 + theta * (c1 + theta * (c2 + theta * c3))
 
 
+def _crossing_times(t_steps, n_saved, s_steps, ds_steps, thresholds):
+    """First time `s(t)` reaches each threshold, on the cubic Hermite interpolant of the steps.
+
+    Returns the (scaled) times and whether each threshold was reached by the last step.
+    Newton's method on the interval's cubic; the last update is written so that its
+    derivative is the implicit-function one, `dt0 = -(ds at fixed t - d threshold) / (ds/dt)`.
+    """
+    valid = jnp.arange(t_steps.shape[0]) < n_saved
+    above = valid[None, :] & (s_steps[None, :] >= thresholds[:, None])
+    reached = jnp.any(above, axis=1)
+    last = n_saved - 1
+    j = jnp.where(reached, jnp.argmax(above, axis=1), last)
+    a, b = jnp.maximum(j - 1, 0), jnp.maximum(j, 1)
+    t_a, t_b = t_steps[a], jnp.where(valid[b], t_steps[b], t_steps[a] + 1.0)
+    h = t_b - t_a
+    s_a, s_b = s_steps[a], s_steps[b]
+    hd_a, hd_b = h * ds_steps[a], h * ds_steps[b]
+    c2 = 3.0 * (s_b - s_a) - 2.0 * hd_a - hd_b
+    c3 = 2.0 * (s_a - s_b) + hd_a + hd_b
+
+    def cubic(theta):
+        return s_a + theta * (hd_a + theta * (c2 + theta * c3))
+
+    def slope(theta):
+        return hd_a + theta * (2.0 * c2 + 3.0 * theta * c3)
+
+    def safe(x):
+        return jnp.where(jnp.abs(x) > 1e-30, x, 1e-30)
+
+    theta = jax.lax.stop_gradient(jnp.clip((thresholds - s_a) / safe(s_b - s_a), 0.0, 1.0))
+    for _ in range(4):
+        theta = jnp.clip(theta - (cubic(theta) - thresholds) / safe(slope(theta)), 0.0, 1.0)
+        theta = jax.lax.stop_gradient(theta)
+    theta = theta - (cubic(theta) - thresholds) / jax.lax.stop_gradient(safe(slope(theta)))
+    t0 = jnp.where(j == 0, t_steps[0], t_a + theta * h)
+    return t0, reached
+
+
 def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> ImpactSolution:
     """Solve one impact: pure, differentiable, `jit`- and `vmap`-able.
 
@@ -168,10 +208,15 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
     x_end = x_end[0] * scale
 
     n = model.n_components
-    t_end = ts[-1]
-    tau_end, V_end = x_end[k : k + n], x_end[k + n :]
-    reached = tau_end > 0
-    t0 = t_end - tau_end
+    if model.hard:
+        tau_end, V_end = x_end[k : k + n], x_end[k + n :]
+        reached = tau_end > 0
+        t0 = ts[-1] - tau_end
+    else:
+        V_end = x_end[k:]
+        thresholds = model.contact_thresholds() / model.projectile.length
+        t0, reached = _crossing_times(t_steps, n_saved, x_steps[:, 0], dx_steps[:, 0], thresholds)
+        t0 = t0 * time
 
     tq = ts / time
     states = _hermite(t_steps, n_saved, x_steps, dx_steps, tq, uniform) * scale[:n_interp]

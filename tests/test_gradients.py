@@ -218,3 +218,33 @@ def test_default_tolerance_gradients_are_accurate(ts_sub, solve_jit):
         errors[name] = np.abs(column - truth) / np.abs(truth)
     print("\nrelative derivative errors at the default tolerances [J_w, P(t*)]:", errors)
     assert all(np.all(e < 0.01) for e in errors.values()), errors
+
+
+def test_soft_contact_times_and_velocities_match_finite_differences(ts_sub):
+    """Soft impact: `t0_i` is where s(t) crosses the component's start on the interpolant of the
+    solver's steps (no clock state), `V_i` the frozen relative velocity. Their derivatives match
+    central differences, and moving motor 2 by da changes its contact time by da / V_2 (the
+    crush front reaches it later at the relative velocity V_2) and motor 1's not at all."""
+    ts = jnp.asarray(ts_sub)
+    model = substitute_model("rigid", **CONVERGED)
+    params = (model, jnp.asarray(K6_VELOCITY))
+
+    def outputs(p):
+        sol = dsm_jax.solve(p[0], p[1], ts)
+        return jnp.concatenate([sol.contact_time, sol.contact_velocity])
+
+    forward = eqx.filter_jit(outputs)
+    values = np.asarray(forward(params))
+    jac = eqx.filter_jit(eqx.filter_jacrev(outputs))(params)
+    chosen = ("v_i", "m motor 1", "x_plas", "start motor 2", "burst_scale", "mass_scale")
+    for name, where, index, _targets, step in (p for p in PARAMETERS if p[0] in chosen):
+        x = _value(params, where, index)
+        h = step(params) if step is not None else REL_STEP * abs(x)
+        fd = _central_difference(forward, params, where, index, h)
+        g = _jac_entry(jac, where, index)
+        floor = 1e-7 * np.abs(values) / abs(x)
+        assert np.all(np.abs(g - fd) <= REL_TOL * np.abs(g) + floor), (name, g, fd)
+    d_start = _jac_entry(jac, lambda p: p[0].projectile.components.start, 1)
+    v_2 = values[3]
+    assert abs(d_start[0]) < 1e-9
+    np.testing.assert_allclose(d_start[1], 1.0 / v_2, rtol=1e-3)
