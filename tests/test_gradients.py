@@ -155,11 +155,8 @@ def _jac_entry(jac, where, index):
     return g[:, index] if index is not None else g
 
 
-@pytest.mark.parametrize("name, where, index, targets, step", PARAMETERS, ids=[p[0] for p in PARAMETERS])
-def test_gradient_matches_finite_differences(problem, name, where, index, targets, step):
-    target, outputs, forward, params, values, jac = problem
-    if target not in targets:
-        pytest.skip(f"{name} is not a parameter of the {target} case")
+def _assert_matches_central_difference(forward, params, values, jac, name, where, index, step):
+    """The Jacobian column of one parameter against its central difference; returns it."""
     x = _value(params, where, index)
     h = step(params) if step is not None else REL_STEP * abs(x)
     fd = _central_difference(forward, params, where, index, h)
@@ -167,6 +164,15 @@ def test_gradient_matches_finite_differences(problem, name, where, index, target
     # sensitivity floor: an output change of 1e-7 of its value per 100 % parameter change
     floor = 1e-7 * np.abs(values) / abs(x)
     assert np.all(np.abs(g - fd) <= REL_TOL * np.abs(g) + floor), (name, g, fd)
+    return g, x
+
+
+@pytest.mark.parametrize("name, where, index, targets, step", PARAMETERS, ids=[p[0] for p in PARAMETERS])
+def test_gradient_matches_finite_differences(problem, name, where, index, targets, step):
+    target, outputs, forward, params, values, jac = problem
+    if target not in targets:
+        pytest.skip(f"{name} is not a parameter of the {target} case")
+    g, x = _assert_matches_central_difference(forward, params, values, jac, name, where, index, step)
     # not vacuous: at least one output reacts noticeably to the parameter
     assert np.max(np.abs(g) * abs(x) / np.abs(values)) > 1e-4, (name, g)
 
@@ -238,12 +244,7 @@ def test_soft_contact_times_and_velocities_match_finite_differences(ts_sub):
     jac = eqx.filter_jit(eqx.filter_jacrev(outputs))(params)
     chosen = ("v_i", "m motor 1", "x_plas", "start motor 2", "burst_scale", "mass_scale")
     for name, where, index, _targets, step in (p for p in PARAMETERS if p[0] in chosen):
-        x = _value(params, where, index)
-        h = step(params) if step is not None else REL_STEP * abs(x)
-        fd = _central_difference(forward, params, where, index, h)
-        g = _jac_entry(jac, where, index)
-        floor = 1e-7 * np.abs(values) / abs(x)
-        assert np.all(np.abs(g - fd) <= REL_TOL * np.abs(g) + floor), (name, g, fd)
+        _assert_matches_central_difference(forward, params, values, jac, name, where, index, step)
     d_start = _jac_entry(jac, lambda p: p[0].projectile.components.start, 1)
     v_2 = values[3]
     assert abs(d_start[0]) < 1e-9
