@@ -6,8 +6,8 @@ vector field, is most of a step's cost, and under `vmap` it copies the stage buf
 every stage. [`UnrolledDopri5`][] takes the tableau, the order and the dense-output
 interpolation from `diffrax.Dopri5` and only lays the stages out one after another, so
 XLA fuses them; diffrax's `diffeqsolve` still drives the steps, the PID step-size
-controller, the saving and the adjoint. tests/test_solver.py checks it against
-`diffrax.Dopri5` step for step.
+controller, the saving and the adjoint. tests/test_dopri5.py checks it against
+`diffrax.Dopri5`: the same steps (to round-off in the error estimate) and solutions.
 """
 
 from typing import ClassVar

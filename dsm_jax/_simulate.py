@@ -73,6 +73,12 @@ def _step_index(t_steps, valid, n_saved, tq, uniform: bool):
     return jnp.clip(idx, 0, n_saved - 2)
 
 
+def _cubic(y_a, y_b, hd_a, hd_b):
+    """Coefficients `c0..c3` in `theta` of the cubic Hermite through `y_a`, `y_b` with slopes
+    `hd_a`, `hd_b` (per unit `theta`: the interval length times dy/dt)."""
+    return y_a, hd_a, 3.0 * (y_b - y_a) - 2.0 * hd_a - hd_b, 2.0 * (y_a - y_b) + hd_a + hd_b
+
+
 def _hermite(t_steps, n_saved, y_steps, dy_steps, tq, uniform: bool = False):
     """Cubic Hermite interpolation of `y` at the query times `tq`.
 
@@ -86,18 +92,7 @@ def _hermite(t_steps, n_saved, y_steps, dy_steps, tq, uniform: bool = False):
     y = jnp.where(valid[:, None], y_steps, y_steps[last])
     d = jnp.where(valid[:, None], dy_steps, 0.0)
     h = (t[1:] - t[:-1])[:, None]
-    y_a, y_b, hd_a, hd_b = y[:-1], y[1:], h * d[:-1], h * d[1:]
-    rows = jnp.concatenate(
-        [
-            t[:-1, None],
-            h,
-            y_a,
-            hd_a,
-            3.0 * (y_b - y_a) - 2.0 * hd_a - hd_b,
-            2.0 * (y_a - y_b) + hd_a + hd_b,
-        ],
-        axis=1,
-    )
+    rows = jnp.concatenate([t[:-1, None], h, *_cubic(y[:-1], y[1:], h * d[:-1], h * d[1:])], axis=1)
     row = rows[_step_index(t_steps, valid, n_saved, tq, uniform)]
     n = y.shape[1]
     theta = jnp.clip((tq - row[:, 0]) / row[:, 1], 0.0, 1.0)[:, None]
@@ -121,15 +116,13 @@ def _crossing_times(t_steps, n_saved, s_steps, ds_steps, thresholds):
     t_a, t_b = t_steps[a], jnp.where(valid[b], t_steps[b], t_steps[a] + 1.0)
     h = t_b - t_a
     s_a, s_b = s_steps[a], s_steps[b]
-    hd_a, hd_b = h * ds_steps[a], h * ds_steps[b]
-    c2 = 3.0 * (s_b - s_a) - 2.0 * hd_a - hd_b
-    c3 = 2.0 * (s_a - s_b) + hd_a + hd_b
+    c0, c1, c2, c3 = _cubic(s_a, s_b, h * ds_steps[a], h * ds_steps[b])
 
     def cubic(theta):
-        return s_a + theta * (hd_a + theta * (c2 + theta * c3))
+        return c0 + theta * (c1 + theta * (c2 + theta * c3))
 
     def slope(theta):
-        return hd_a + theta * (2.0 * c2 + 3.0 * theta * c3)
+        return c1 + theta * (2.0 * c2 + 3.0 * theta * c3)
 
     def safe(x):
         return jnp.where(jnp.abs(x) > 1e-30, x, 1e-30)
