@@ -291,9 +291,10 @@ def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, ch
     batch = jax.jit(jax.vmap(one))
 
     def run(velocity):
-        velocity = jnp.asarray(velocity, dtype=ts.dtype)
-        if velocity.ndim == 1:
-            return in_chunks(batch, velocity, chunk)
+        if np.ndim(velocity) == 1:
+            return in_chunks(batch, jnp.asarray(velocity, dtype=ts.dtype), chunk)
+        # One curve: straight to the compiled solve (`solve` casts inside it); a cast out
+        # here would be a dispatch of its own, a fifth of the time of the solve.
         return single(velocity)
 
     return run
