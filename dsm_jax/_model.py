@@ -26,6 +26,7 @@ MASS_FLOOR = 1e-6
 
 RELATIVE_VELOCITY = ("variable", "constant")
 TARGET_LOAD = ("full", "aim_only")
+ADJOINTS = ("reverse", "checkpoint", "forward")
 
 
 class DroneStrikeModel(eqx.Module):
@@ -51,8 +52,11 @@ class DroneStrikeModel(eqx.Module):
       step can straddle it with both embedded solutions wrong alike; weighted 100x the
       steps resolve it: contact times within 0.05 us of the converged solution over
       +-10 % of the presets' velocities (1x: up to 10 us).
-    - `adjoint`: `"reverse"` (checkpoint every step: `jax.grad`, `jacrev`) or `"forward"`
-      (`jax.jvp`, `jacfwd`, Levenberg-Marquardt).
+    - `adjoint`: how the solve is differentiated. `"reverse"` (`jax.grad`, `jacrev`): the
+      discrete adjoint of the accepted steps, from their saved states (`_integrate.py`);
+      `"checkpoint"`: the same derivative by diffrax's `RecursiveCheckpointAdjoint` (slower,
+      kept as the reference); `"forward"` (`jax.jvp`, `jacfwd`, Levenberg-Marquardt):
+      diffrax's `ForwardMode`.
     """
 
     projectile: Projectile
@@ -89,8 +93,8 @@ class DroneStrikeModel(eqx.Module):
         _check.require(self.icoeff > 0, "model.icoeff", self.icoeff, "must be > 0")
         _check.require(self.contact_weight > 0, "model.contact_weight", self.contact_weight, "must be > 0")
         _check.require(self.max_steps >= 16, "model.max_steps", self.max_steps, "must be >= 16")
-        if self.adjoint not in ("reverse", "forward"):
-            raise ConfigError(f"model.adjoint = {self.adjoint!r}: must be 'reverse' or 'forward'")
+        if self.adjoint not in ADJOINTS:
+            raise ConfigError(f"model.adjoint = {self.adjoint!r}: must be one of {ADJOINTS}")
 
     @property
     def hard(self) -> bool:

@@ -1,4 +1,4 @@
-"""The one `diffeqsolve` call and the solution on the caller's time grid.
+"""The solution of one impact on the caller's time grid.
 
 The solver saves its own steps (with the state's time derivatives); the output grid is
 filled afterwards by cubic Hermite interpolation between steps. Saving at every output
@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._dopri5 import UnrolledDopri5
+from ._integrate import integrate
 from ._model import DroneStrikeModel
 
 
@@ -159,46 +159,10 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
 
     k = 5 if model.hard else 3
     n_interp = x0.shape[0] if model.hard else k
-
-    weights = model.error_weights().astype(dtype)
-
-    def error_norm(error):
-        return jnp.sqrt(jnp.mean((weights * error) ** 2))
-
-    def with_rates(t, x, args):
-        return x[:n_interp], model.scaled_vector_field(t, x, args)[:n_interp]
-
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(model.scaled_vector_field),
-        UnrolledDopri5(),
-        t0=jnp.zeros_like(t1),
-        t1=t1,
-        dt0=1e-3 * jnp.ones_like(t1),
-        y0=x0,
-        args=(velocity, scale, time),
-        saveat=diffrax.SaveAt(
-            subs=[diffrax.SubSaveAt(t0=True, steps=True, fn=with_rates), diffrax.SubSaveAt(t1=True)]
-        ),
-        stepsize_controller=diffrax.PIDController(
-            rtol=model.rtol,
-            atol=model.atol,
-            pcoeff=model.pcoeff,
-            icoeff=model.icoeff,
-            dtmax=0.05,
-            norm=error_norm,
-        ),
-        max_steps=model.max_steps,
-        adjoint=(
-            diffrax.ForwardMode()
-            if model.adjoint == "forward"
-            else diffrax.RecursiveCheckpointAdjoint(checkpoints=model.max_steps)
-        ),
-        throw=False,
-    )
-    (x_steps, dx_steps), x_end = sol.ys
-    t_steps = sol.ts[0]
-    n_saved = sol.stats["num_accepted_steps"] + 1
-    x_end = x_end[0] * scale
+    steps = integrate(model, x0, (velocity, scale, time), t1, n_interp)
+    t_steps, n_saved = steps.ts, steps.count
+    x_steps, dx_steps = steps.xs[:, :n_interp], steps.rates
+    x_end = steps.xs[n_saved - 1] * scale
 
     n = model.n_components
     if model.hard:
@@ -241,8 +205,8 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
         impulse=jnp.trapezoid(force, ts),
         max_deflection=jnp.max(y),
         restitution=model.projectile.components.restitution(),
-        result=sol.result,
-        num_steps=sol.stats["num_accepted_steps"],
+        result=steps.result,
+        num_steps=n_saved - 1,
     )
 
 

@@ -14,7 +14,7 @@ import pytest
 from helpers import error_within_one_sample
 
 import dsm_jax
-import dsm_jax._simulate as simulate_module
+import dsm_jax._integrate as integrate_module
 from dsm_jax._dopri5 import UnrolledDopri5
 
 
@@ -76,7 +76,7 @@ def test_model_solve_equals_diffrax_dopri5(name, monkeypatch):
     scenario = dsm_jax.preset(name)
     ts = dsm_jax.time_grid(scenario)
     ours = dsm_jax.solve(scenario.model, scenario.velocity, ts)
-    monkeypatch.setattr(simulate_module, "UnrolledDopri5", diffrax.Dopri5)
+    monkeypatch.setattr(integrate_module, "UnrolledDopri5", diffrax.Dopri5)
     theirs = dsm_jax.solve(scenario.model, scenario.velocity, ts)
     assert abs(int(ours.num_steps) - int(theirs.num_steps)) <= 0.05 * int(theirs.num_steps)
     assert error_within_one_sample(ours.force, theirs.force) < 1e-4
