@@ -9,6 +9,7 @@ tests/sharp_reference.py, the user's alternative. Prints a Markdown table; with
 """
 
 import argparse
+import dataclasses
 import os
 import platform
 import sys
@@ -39,6 +40,17 @@ def best_of(fn, repeats):
         jax.block_until_ready(fn())
         times.append(time.perf_counter() - t)
     return min(times)
+
+
+def best_interleaved(fns, repeats):
+    """Best time of each of several functions, run in turn, so that machine load hits all alike."""
+    times = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            t = time.perf_counter()
+            jax.block_until_ready(fn())
+            times[name].append(time.perf_counter() - t)
+    return {name: min(ts) for name, ts in times.items()}
 
 
 def main():
@@ -94,19 +106,52 @@ def main():
         m.x_plas,
         m.projectile.structure.burst_scale,
     )
-    arrays, static = eqx.partition(model, eqx.is_array)
-
-    def functional(params, arrays, v):
-        m = eqx.tree_at(chosen, eqx.combine(arrays, static), params)
-        return jnp.sum(dsm_jax.solve(m, v, ts, uniform=True).force * weights)
-
     params = chosen(model)
-    fwd = jax.jit(functional)
-    rev = jax.jit(jax.grad(functional))
-    jax.block_until_ready(fwd(params, arrays, jnp.asarray(100.0)))
-    jax.block_until_ready(rev(params, arrays, jnp.asarray(100.0)))
-    t_fwd = best_of(lambda: fwd(params, arrays, jnp.asarray(101.0)), 100)
-    t_rev = best_of(lambda: rev(params, arrays, jnp.asarray(101.0)), 100)
+    v_grad = jnp.asarray(101.0)
+    v_batch = jnp.linspace(85.0, 150.0, 64 if args.quick else 256)
+    in_batch = (None, None, 0)
+    programs, compile_grad = {}, {}
+    for adjoint in ("reverse", "checkpoint"):
+        arrays, static = eqx.partition(dataclasses.replace(model, adjoint=adjoint), eqx.is_array)
+
+        def functional(params, arrays, v, static=static):
+            m = eqx.tree_at(chosen, eqx.combine(arrays, static), params)
+            return jnp.sum(dsm_jax.solve(m, v, ts, uniform=True).force * weights)
+
+        fwd, rev = jax.jit(functional), jax.jit(jax.grad(functional))
+        fwd_b = jax.jit(jax.vmap(functional, in_axes=in_batch))
+        rev_b = jax.jit(jax.vmap(jax.grad(functional), in_axes=in_batch))
+        jax.block_until_ready(fwd(params, arrays, v_grad))
+        t = time.perf_counter()
+        jax.block_until_ready(rev(params, arrays, v_grad))
+        compile_grad[adjoint] = time.perf_counter() - t
+        programs[adjoint] = [
+            (fwd, v_grad, arrays),
+            (rev, v_grad, arrays),
+            (fwd_b, v_batch, arrays),
+            (rev_b, v_batch, arrays),
+        ]
+        for fn, v, a in programs[adjoint][2:]:
+            jax.block_until_ready(fn(params, a, v))
+    single = {
+        (adjoint, i): (lambda fn=fn, v=v, a=a: fn(params, a, v))
+        for adjoint, progs in programs.items()
+        for i, (fn, v, a) in enumerate(progs[:2])
+    }
+    batched = {
+        (adjoint, i): (lambda fn=fn, v=v, a=a: fn(params, a, v))
+        for adjoint, progs in programs.items()
+        for i, (fn, v, a) in enumerate(progs[2:], start=2)
+    }
+    timed = best_interleaved(single, 200) | best_interleaved(batched, 5)
+    gradients = {
+        adjoint: (
+            *(timed[(adjoint, i)] for i in range(2)),
+            compile_grad[adjoint],
+            *(timed[(adjoint, i)] for i in (2, 3)),
+        )
+        for adjoint in programs
+    }
 
     machine = f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}"
     lines = [
@@ -125,9 +170,22 @@ def main():
         "",
         f"- compile time, one curve: {t_compile:.2f} s; first call of a batch (compile of the "
         "chunked program + run): " + ", ".join(f"{n:,}: {c:.2f} s" for n, c in compile_batch.items()),
-        f"- gradient of a curve functional w.r.t. (k_e, t_f) of both motors, x_plas, burst scale "
-        f"(reverse mode): {t_rev * 1e3:.2f} ms against {t_fwd * 1e3:.2f} ms for the forward "
-        f"functional: {t_rev / t_fwd:.2f}x",
+        "- gradient of a curve functional (the force weighted by a half-sine window) w.r.t. "
+        "(k_e, t_f) of both motors, x_plas and the burst scale, reverse mode, against the forward "
+        "functional; one curve at 101 m/s, and per curve in a batch of "
+        f"{v_batch.size} velocities (`vmap`):",
+    ]
+    names = {
+        "reverse": '`adjoint = "reverse"` (stored steps, default)',
+        "checkpoint": '`adjoint = "checkpoint"` (diffrax)',
+    }
+    for adjoint, (t_fwd, t_rev, t_c, t_fwd_b, t_rev_b) in gradients.items():
+        lines.append(
+            f"  - {names[adjoint]}: one curve {t_rev * 1e3:.2f} ms against {t_fwd * 1e3:.2f} ms, "
+            f"**{t_rev / t_fwd:.2f}x**; in the batch {t_rev_b / v_batch.size * 1e6:.0f} µs against "
+            f"{t_fwd_b / v_batch.size * 1e6:.0f} µs a curve, {t_rev_b / t_fwd_b:.2f}x; compile {t_c:.1f} s"
+        )
+    lines += [
         f"- accuracy: max |force - sharp| / sharp peak over v = 85, 107.4, 150 m/s at the default "
         f"smoothing (1e-3) and tolerances: {accuracy:.2e}",
     ]
