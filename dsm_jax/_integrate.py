@@ -5,10 +5,12 @@ steps, from the states the forward solve saved anyway: one vector-Jacobian produ
 Dopri5 step, the last step first. This is the derivative diffrax's
 `RecursiveCheckpointAdjoint` computes (`adjoint = "checkpoint"`): diffrax stops the gradient
 through the step-size controller, so the step times are constants and only the last step
-moves with `t1`. What differs is the cost. diffrax's checkpointed loop stores each step's
-whole loop state and recomputes the step inside the loop's own reverse pass; this VJP needs
-only the saved states and runs as a plain loop. tests/test_adjoint.py checks that the two
-agree to round-off.
+moves with `t1`. What differs is the cost: diffrax's checkpointed loop carries its whole
+loop state (solver, controller and save buffers) through its reverse pass; here a plain loop
+re-evaluates each step once, from its saved state, inside the step's VJP. One curve's
+gradient costs ~2.9x its forward solve (diffrax's: ~4.3x, benchmarks/README.md), and it
+compiles faster. tests/test_adjoint.py checks that the two agree to round-off. Like
+diffrax's, it is reverse mode only: `jax.jvp` needs `adjoint = "forward"`.
 """
 
 import diffrax
