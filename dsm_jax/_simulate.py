@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._compile import jit
 from ._integrate import integrate
 from ._model import DroneStrikeModel
 
@@ -83,20 +84,22 @@ def _hermite(t_steps, n_saved, y_steps, dy_steps, tq, uniform: bool = False):
     """Cubic Hermite interpolation of `y` at the query times `tq`.
 
     `t_steps` holds `n_saved` increasing step times followed by padding (`inf`). The
-    padding is replaced by the last valid step (so that no `inf` meets a derivative), and
-    each interval's cubic is packed into one row, so that every query is one gather.
+    padding is replaced by the last valid step (so that no `inf` meets a derivative). Each
+    query gathers the values and slopes at its interval's two ends and forms the cubic
+    itself: gathering one packed row of precomputed coefficients per query instead costs
+    twice as much (the wide gathered rows are written out in full, in a batch 14 values a
+    query).
     """
     valid = jnp.arange(t_steps.shape[0]) < n_saved
     last = n_saved - 1
     t = jnp.where(valid, t_steps, t_steps[last])
     y = jnp.where(valid[:, None], y_steps, y_steps[last])
     d = jnp.where(valid[:, None], dy_steps, 0.0)
-    h = (t[1:] - t[:-1])[:, None]
-    rows = jnp.concatenate([t[:-1, None], h, *_cubic(y[:-1], y[1:], h * d[:-1], h * d[1:])], axis=1)
-    row = rows[_step_index(t_steps, valid, n_saved, tq, uniform)]
-    n = y.shape[1]
-    theta = jnp.clip((tq - row[:, 0]) / row[:, 1], 0.0, 1.0)[:, None]
-    c0, c1, c2, c3 = (row[:, 2 + j * n : 2 + (j + 1) * n] for j in range(4))
+    i = _step_index(t_steps, valid, n_saved, tq, uniform)
+    t_a, t_b = t[i], t[i + 1]
+    h = (t_b - t_a)[:, None]
+    theta = jnp.clip((tq[:, None] - t_a[:, None]) / h, 0.0, 1.0)
+    c0, c1, c2, c3 = _cubic(y[i], y[i + 1], h * d[i], h * d[i + 1])
     return c0 + theta * (c1 + theta * (c2 + theta * c3))
 
 
@@ -251,8 +254,8 @@ def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, ch
         ok = (sol.result._value == 0) & jnp.all(jnp.isfinite(sol.force))
         return jnp.where(ok, sol.force, jnp.nan)
 
-    single = jax.jit(one)
-    batch = jax.jit(jax.vmap(one))
+    single = jit(one)
+    batch = jit(jax.vmap(one))
 
     def run(velocity):
         if np.ndim(velocity) == 1:
