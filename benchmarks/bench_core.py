@@ -10,6 +10,7 @@ tests/sharp_reference.py, the user's alternative. Prints a Markdown table; with
 
 import argparse
 import dataclasses
+import functools
 import os
 import platform
 import sys
@@ -118,9 +119,10 @@ def main():
             m = eqx.tree_at(chosen, eqx.combine(arrays, static), params)
             return jnp.sum(dsm_jax.solve(m, v, ts, uniform=True).force * weights)
 
-        fwd, rev = jax.jit(functional), jax.jit(jax.grad(functional))
-        fwd_b = jax.jit(jax.vmap(functional, in_axes=in_batch))
-        rev_b = jax.jit(jax.vmap(jax.grad(functional), in_axes=in_batch))
+        jit = functools.partial(jax.jit, compiler_options=dsm_jax.compiler_options())
+        fwd, rev = jit(functional), jit(jax.grad(functional))
+        fwd_b = jit(jax.vmap(functional, in_axes=in_batch))
+        rev_b = jit(jax.vmap(jax.grad(functional), in_axes=in_batch))
         jax.block_until_ready(fwd(params, arrays, v_grad))
         t = time.perf_counter()
         jax.block_until_ready(rev(params, arrays, v_grad))

@@ -24,6 +24,7 @@ from ._classify import (  # noqa: E402
     classify,
     koechlin_potapov,
 )
+from ._compile import compiler_options  # noqa: E402
 from ._config import load_config, preset, preset_names, scenario_from_dict  # noqa: E402
 from ._curve import ReferenceCurve  # noqa: E402
 from ._design import DesignResult, minimise_peak_force  # noqa: E402
@@ -128,6 +129,7 @@ __all__ = [
     "filter_curve",
     "find_peaks",
     "force_solver",
+    "compiler_options",
     "global_sensitivity",
     "impulse",
     "koechlin_potapov",

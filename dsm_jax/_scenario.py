@@ -13,6 +13,7 @@ import numpy as np
 
 from . import _check
 from ._classify import ClassificationInputs, classify, warn_if_invalid
+from ._compile import filter_jit
 from ._errors import ConfigError, DurationWarning, SolveError
 from ._model import DroneStrikeModel
 from ._simulate import ImpactSolution, in_chunks, is_uniform, solve
@@ -141,8 +142,8 @@ class Prediction:
 def _compiled(batched: bool, uniform: bool):
     one = functools.partial(solve, uniform=uniform)
     if batched:
-        return eqx.filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)))
-    return eqx.filter_jit(one)
+        return filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)))
+    return filter_jit(one)
 
 
 def _check_times(ts) -> np.ndarray:

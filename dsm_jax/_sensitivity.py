@@ -22,12 +22,12 @@ $$e_{kj} = \frac{p_j}{y_k} \frac{\partial y_k}{\partial p_j}$$
 import dataclasses
 import functools
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from . import _inputs
+from ._compile import filter_jit
 from ._errors import ConfigError
 from ._scenario import Scenario, time_grid
 from ._simulate import solve
@@ -139,7 +139,7 @@ def _compiled(inputs: tuple, with_threshold: bool):
         return outputs(x, model, velocity, ts, threshold), jac
 
     batched = jax.vmap(one, in_axes=(None, 0, 0, None, None))
-    return eqx.filter_jit(batched)
+    return filter_jit(batched)
 
 
 def _output_names(model, with_threshold: bool) -> tuple[str, ...]:

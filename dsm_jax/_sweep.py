@@ -11,7 +11,6 @@ import math
 import warnings
 
 import diffrax
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -19,6 +18,7 @@ from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywi
 
 from . import _inputs
 from ._classify import koechlin_potapov
+from ._compile import filter_jit
 from ._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
 from ._scenario import Scenario, _check_times, estimate_duration, time_grid
 from ._simulate import is_uniform, solve
@@ -89,7 +89,7 @@ def _program(inputs: tuple, uniform: bool, curves: bool):
     def batch(model, xs, ts, threshold):
         return jax.vmap(lambda x: _one_case(model, inputs, x, ts, threshold, uniform, curves))(xs)
 
-    return eqx.filter_jit(batch)
+    return filter_jit(batch)
 
 
 def _sharding(devices, chunk: int):

@@ -67,3 +67,18 @@ def test_step_limit_raises_a_solve_error_naming_the_cases(scenario):
         dsm_jax.simulate(short, warn=False)
     with pytest.raises(dsm_jax.SolveError, match=r"v_i = 90, 107\.4 m/s: .*max_steps"):
         dsm_jax.simulate(short, velocity=np.array([90.0, 107.4]), warn=False)
+
+
+def test_compiler_options_fall_back_when_unknown():
+    """An XLA option this jaxlib does not know gives no options, not a compile error."""
+    from dsm_jax import _compile
+
+    known = _compile._CANDIDATES
+    _compile._CANDIDATES = {"xla_cpu_no_such_option": ""}
+    _compile.compiler_options.cache_clear()
+    try:
+        assert _compile.compiler_options() == {}
+    finally:
+        _compile._CANDIDATES = known
+        _compile.compiler_options.cache_clear()
+    assert set(dsm_jax.compiler_options()) <= set(known)

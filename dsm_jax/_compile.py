@@ -1,0 +1,39 @@
+"""XLA compiler options for dsm-jax's compiled programs.
+
+On the CPU, jaxlib 0.10 hands elementwise fusions to YNNPACK by default. For the DSM's
+output stage (a few smoothed switches and half-sines on every output time of every curve)
+that is the slower path: a batch of 1,000 substitute-structure curves on 2,001 points took
+140 us a curve without it and 240 us with it, in one process (benchmarks/README.md). The
+option is set per program, through `jax.jit(..., compiler_options=...)`, never for the
+whole process, and only where the installed jaxlib knows it.
+"""
+
+import functools
+
+import equinox as eqx
+import jax
+
+_CANDIDATES = {"xla_cpu_experimental_ynn_fusion_type": ""}
+
+
+@functools.cache
+def compiler_options() -> dict:
+    """Options for `jax.jit(..., compiler_options=...)` of a DSM program (empty if unknown).
+
+    Pass them when jitting [`solve`][] yourself; dsm-jax's own programs already use them.
+    """
+    try:
+        jax.jit(lambda x: x + 1.0, compiler_options=_CANDIDATES).lower(0.0).compile()
+    except RuntimeError:  # an older jaxlib: "No such compile option"
+        return {}
+    return dict(_CANDIDATES)
+
+
+def jit(fn, **kwargs):
+    """`jax.jit` with [`compiler_options`][]."""
+    return jax.jit(fn, compiler_options=compiler_options(), **kwargs)
+
+
+def filter_jit(fn):
+    """`equinox.filter_jit` with [`compiler_options`][]."""
+    return eqx.filter_jit(fn, compiler_options=compiler_options())
