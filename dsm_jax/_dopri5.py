@@ -22,7 +22,6 @@ _TABLEAU = _DOPRI5.tableau
 # Python floats (weakly typed), so that float32 states stay float32.
 _A = [[float(a) for a in row] for row in _TABLEAU.a_lower]
 _C = [float(c) for c in _TABLEAU.c]
-_B_ERROR = [float(b) for b in _TABLEAU.b_error]
 
 
 class UnrolledDopri5(diffrax.AbstractAdaptiveSolver):
@@ -59,8 +58,6 @@ class UnrolledDopri5(diffrax.AbstractAdaptiveSolver):
         k = jnp.stack(ks)
         # The last stage is evaluated at the 5th-order solution (c = 1, a = b): y1, f(y1).
         y1 = y_stage
-        # Written out, not a `tensordot`: XLA makes a (1 x 7) . (7 x n) product a library
-        # call of its own, a tenth of a step's time on one curve.
-        y_error = sum(b * k_i for b, k_i in zip(_B_ERROR, ks, strict=True) if b != 0)
+        y_error = jnp.tensordot(jnp.asarray(_TABLEAU.b_error, dtype=k.dtype), k, axes=1)
         dense_info = dict(y0=y0, y1=y1, k=k)
         return y1, y_error, dense_info, f, diffrax.RESULTS.successful
