@@ -9,7 +9,7 @@ reflective, 2-point finite-difference Jacobian, the same bounds, scaled paramete
 same 8 starting points on `tests/sharp_reference.py` in this process. Prints a Markdown table;
 `--write` puts it into benchmarks/README.md.
 
-    python benchmarks/bench_calibrate.py [--write]
+    python -m benchmarks.bench_calibrate [--write]
 """
 
 import argparse
@@ -24,10 +24,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from readme_section import write_section
+
+from benchmarks.readme_section import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 
 STUDY = """
 [study]
@@ -80,13 +80,13 @@ def run_dsm(method: str, max_steps: int, folder: Path) -> dict:
 def run_scipy(folder: Path) -> dict:
     """least_squares on the sharp event-based model from the same 8 starting points."""
     import jax.numpy as jnp
-    from helpers import case_from_model
     from scipy.optimize import least_squares
-    from sharp_reference import sharp_simulate
 
     import dsm_jax
-    from dsm_jax._calibrate import _build_problem, _initial_points, to_physical
-    from dsm_jax._inputs import apply, resolve
+    from dsm_jax._analysis.calibration.fit import _build_problem, _initial_points, to_physical
+    from dsm_jax._analysis.inputs import apply, resolve
+    from dsm_reference.sharp import sharp_simulate
+    from tests.helpers import case_from_model
 
     study = dsm_jax.load_study(folder / "adam.toml")
     problem, curves, scenarios = _build_problem(study)
@@ -159,7 +159,7 @@ def main():
     table = "\n".join(lines)
     print(table)
     if args.write:
-        write_section("calibrate", table, "Calibration (`python benchmarks/bench_calibrate.py --write`)")
+        write_section("calibrate", table, "Calibration (`python -m benchmarks.bench_calibrate --write`)")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ points on [0, 1.5 ms]. Baseline: the sharp event-driven `solve_ivp` RK45 (rtol 1
 tests/sharp_reference.py, the user's alternative. Prints a Markdown table; with
 `--write` replaces the table in benchmarks/README.md.
 
-    python benchmarks/bench_core.py [--quick] [--write]
+    python -m benchmarks.bench_core [--quick] [--write]
 """
 
 import argparse
@@ -13,7 +13,6 @@ import dataclasses
 import functools
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
@@ -21,14 +20,13 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from readme_section import write_section
 
 import dsm_jax
+from benchmarks.readme_section import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-from helpers import case_from_model  # noqa: E402
-from sharp_reference import sharp_simulate  # noqa: E402
+from dsm_reference.sharp import sharp_simulate  # noqa: E402
+from tests.helpers import case_from_model  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 TS = np.linspace(0.0, 1.5e-3, 2001)
@@ -194,7 +192,7 @@ def main():
     table = "\n".join(lines)
     print(table)
     if args.write:
-        write_section("core", table, "Core model (`python benchmarks/bench_core.py --write`)")
+        write_section("core", table, "Core model (`python -m benchmarks.bench_core --write`)")
 
 
 if __name__ == "__main__":

@@ -8,27 +8,25 @@ Baseline: central differences of the sharp event-driven scipy model (tests/sharp
 RK45 at rtol 1e-6, as in bench_core.py), 2 solves per input, run here. Prints a Markdown
 table; `--write` puts it into benchmarks/README.md between the sensitivity markers.
 
-    python benchmarks/bench_sensitivity.py [--write]
+    python -m benchmarks.bench_sensitivity [--write]
 """
 
 import argparse
 import copy
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
-from readme_section import write_section
 
 import dsm_jax
+from benchmarks.readme_section import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-from helpers import case_from_model  # noqa: E402
-from sharp_reference import sharp_simulate  # noqa: E402
+from dsm_reference.sharp import sharp_simulate  # noqa: E402
+from tests.helpers import case_from_model  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 INPUTS = ["velocity", "k_e", "t_f", "x_plas", "burst_scale", "mass[motor 1]", "position[motor 2]"]
@@ -125,7 +123,7 @@ def main():
     print(table)
     if args.write:
         write_section(
-            "sensitivity", table, "Local sensitivities (`python benchmarks/bench_sensitivity.py --write`)"
+            "sensitivity", table, "Local sensitivities (`python -m benchmarks.bench_sensitivity --write`)"
         )
 
 

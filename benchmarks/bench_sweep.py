@@ -7,12 +7,11 @@ RK45 (rtol 1e-6) of tests/sharp_reference.py on the same grid, a few dozen curve
 size (`resource.getrusage`), read after each sweep. Prints a Markdown table; `--write`
 replaces the sweep section of benchmarks/README.md.
 
-    python benchmarks/bench_sweep.py [--quick] [--write] [--devices N]
+    python -m benchmarks.bench_sweep [--quick] [--write] [--devices N]
 """
 
 import argparse
 import os
-import sys
 
 parser = argparse.ArgumentParser()
 parser.add_argument("--quick", action="store_true", help="1,000 and 10,000 cases only (smoke run)")
@@ -30,14 +29,13 @@ from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-from readme_section import write_section  # noqa: E402
 
 import dsm_jax  # noqa: E402
+from benchmarks.readme_section import write_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-from helpers import case_from_model  # noqa: E402
-from sharp_reference import sharp_simulate  # noqa: E402
+from dsm_reference.sharp import sharp_simulate  # noqa: E402
+from tests.helpers import case_from_model  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 V_RANGE = (85.0, 150.0)
@@ -131,7 +129,7 @@ def main():
     table = "\n".join(lines)
     print(table)
     if ARGS.write:
-        write_section("sweep", table, "Batched predictions (`python benchmarks/bench_sweep.py --write`)")
+        write_section("sweep", table, "Batched predictions (`python -m benchmarks.bench_sweep --write`)")
 
 
 if __name__ == "__main__":

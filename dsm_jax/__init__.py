@@ -16,52 +16,9 @@ import jax
 if os.environ.get("DSM_JAX_ENABLE_X64", "1") != "0":
     jax.config.update("jax_enable_x64", True)
 
-from ._calibrate import CalibrationResult, calibrate  # noqa: E402
-from ._classify import (  # noqa: E402
-    Classification,
-    ClassificationInputs,
-    ballistic_limit,
-    classify,
-    koechlin_potapov,
-)
-from ._compile import compiler_options  # noqa: E402
-from ._config import load_config, preset, preset_names, scenario_from_dict  # noqa: E402
-from ._curve import ReferenceCurve  # noqa: E402
-from ._design import DesignResult, minimise_peak_force  # noqa: E402
-from ._envelope import plot_envelope, plot_heatmap  # noqa: E402
-from ._errors import ConfigError, CurveWarning, DurationWarning, SolveError, ValidityWarning  # noqa: E402
-from ._filters import (  # noqa: E402
-    butterworth_filter,
-    butterworth_filter_info,
-    butterworth_filter_jax,
-    cfc_filter,
-    cfc_filter_info,
-    cfc_filter_jax,
-)
-from ._metrics import compare_curves, find_peaks, impulse, match_peaks, r_squared  # noqa: E402
-from ._model import DroneStrikeModel  # noqa: E402
-from ._preprocess import align_at_contact, check_curve, filter_curve, remove_baseline, resample  # noqa: E402
-from ._projectile import (  # noqa: E402
-    Component,
-    Distribution,
-    Projectile,
-    Segment,
-    burst_load_from_yield,
-    make_projectile,
-)
-from ._readers import read_curve  # noqa: E402
-from ._scenario import Prediction, Scenario, astype, estimate_duration, simulate, time_grid  # noqa: E402
-from ._sensitivity import (  # noqa: E402
-    LocalSensitivity,
-    local_sensitivity,
-    plot_tornado,
-    plot_velocity_sensitivity,
-    velocity_sensitivity,
-)
-from ._sensitivity_study import SensitivityStudy, load_sensitivity_study, run_sensitivity_study  # noqa: E402
-from ._simulate import ImpactSolution, force_solver, solve  # noqa: E402
-from ._smooth import smooth_step  # noqa: E402
-from ._sobol import (  # noqa: E402
+from ._analysis.calibration.fit import CalibrationResult, calibrate  # noqa: E402
+from ._analysis.design import DesignResult, minimise_peak_force  # noqa: E402
+from ._analysis.global_sensitivity import (  # noqa: E402
     GlobalSensitivity,
     Normal,
     SampleSizeWarning,
@@ -71,11 +28,54 @@ from ._sobol import (  # noqa: E402
     saltelli_sample,
     sobol_indices,
 )
-from ._spring_mass import one_dof_force, two_dof_hertz  # noqa: E402
-from ._study import Study, load_study  # noqa: E402
-from ._sweep import classify_cases, evaluate_cases, study_grid  # noqa: E402
-from ._sweep_study import SweepStudy, load_sweep, merge_tables, run_sweep, sweep_from_dict  # noqa: E402
-from ._target import DeformableTarget, RigidTarget  # noqa: E402
+from ._analysis.sensitivity import (  # noqa: E402
+    LocalSensitivity,
+    local_sensitivity,
+    plot_tornado,
+    plot_velocity_sensitivity,
+    velocity_sensitivity,
+)
+from ._analysis.sweep import classify_cases, evaluate_cases, study_grid  # noqa: E402
+from ._curves.curve import ReferenceCurve  # noqa: E402
+from ._curves.filters import (  # noqa: E402
+    butterworth_filter,
+    butterworth_filter_info,
+    butterworth_filter_jax,
+    cfc_filter,
+    cfc_filter_info,
+    cfc_filter_jax,
+)
+from ._curves.metrics import compare_curves, find_peaks, impulse, match_peaks, r_squared  # noqa: E402
+from ._curves.preprocess import align_at_contact, check_curve, filter_curve, remove_baseline, resample  # noqa: E402
+from ._curves.readers import read_curve  # noqa: E402
+from ._errors import ConfigError, CurveWarning, DurationWarning, SolveError, ValidityWarning  # noqa: E402
+from ._io.calibration_study import Study, load_study  # noqa: E402
+from ._io.config import load_config, preset, preset_names, scenario_from_dict  # noqa: E402
+from ._io.sensitivity_study import SensitivityStudy, load_sensitivity_study, run_sensitivity_study  # noqa: E402
+from ._io.sweep_study import SweepStudy, load_sweep, merge_tables, run_sweep, sweep_from_dict  # noqa: E402
+from ._physics.classify import (  # noqa: E402
+    Classification,
+    ClassificationInputs,
+    ballistic_limit,
+    classify,
+    koechlin_potapov,
+)
+from ._physics.model import DroneStrikeModel  # noqa: E402
+from ._physics.projectile import (  # noqa: E402
+    Component,
+    Distribution,
+    Projectile,
+    Segment,
+    burst_load_from_yield,
+    make_projectile,
+)
+from ._physics.smooth import smooth_step  # noqa: E402
+from ._physics.spring_mass import one_dof_force, two_dof_hertz  # noqa: E402
+from ._physics.target import DeformableTarget, RigidTarget  # noqa: E402
+from ._plot.sweep import plot_envelope, plot_heatmap  # noqa: E402
+from ._solver.compile import compiler_options  # noqa: E402
+from ._solver.simulate import Prediction, Scenario, astype, estimate_duration, simulate, time_grid  # noqa: E402
+from ._solver.solve import ImpactSolution, force_solver, solve  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -1,18 +1,12 @@
 """Shared fixtures. Importing dsm_jax enables float64 in JAX, which the tight checks need."""
 
-import os
-import sys
-
 import equinox as eqx
 import jax
 import numpy as np
 import pytest
 
 import dsm_jax
-
-sys.path.insert(0, os.path.dirname(__file__))  # helpers.py, sharp_reference.py
-
-import helpers  # noqa: E402
+from tests import helpers
 
 
 def pytest_configure(config):

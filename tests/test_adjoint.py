@@ -14,9 +14,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import K6_VELOCITY, substitute_model, with_options
 
 import dsm_jax
+from tests.helpers import K6_VELOCITY, substitute_model, with_options
 
 TS = jnp.linspace(0.0, 1.5e-3, 601)
 #: Three velocities with three different step counts (below v_ls, K6, the top of the range).

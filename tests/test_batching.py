@@ -19,9 +19,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import K6_VELOCITY, max_rel_error, set_leaf, substitute_model, with_options
 
 import dsm_jax
+from tests.helpers import K6_VELOCITY, max_rel_error, set_leaf, substitute_model, with_options
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 TIGHT = dict(rtol=1e-10, atol=1e-12, max_steps=8192)

@@ -9,8 +9,8 @@ import pytest
 
 import dsm_jax
 from dsm_jax import ConfigError
-from dsm_jax._calibrate import to_physical, to_unconstrained
-from dsm_jax._cli import main
+from dsm_jax._analysis.calibration.fit import to_physical, to_unconstrained
+from dsm_jax._cli.main import main
 
 ROOT = Path(__file__).parents[1]
 MOTOR = ROOT / "reference_curves" / "motor.toml"

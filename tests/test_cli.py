@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dsm_jax._cli import main
+from dsm_jax._cli.main import main
 
 EXAMPLE = str(Path(__file__).parents[1] / "examples" / "substitute_k6.toml")
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import dsm_jax
-from dsm_jax._cli import main
+from dsm_jax._cli.main import main
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 

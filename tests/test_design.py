@@ -45,8 +45,8 @@ def test_bounds_hold_and_peak_decreases(scenario, result):
     # traced inputs and this concrete model can differ in the last bit, which can flip a
     # step-size decision: the two then agree to the solver's tolerance (rtol 1e-6)
     for x, peak in ((result.initial, result.initial_peak_N), (result.design, result.peak_N)):
-        model, v = dsm_jax._inputs.apply(
-            scenario.model, 107.4, [dsm_jax._inputs.resolve(n, scenario.model) for n in BOUNDS], x
+        model, v = dsm_jax._analysis.inputs.apply(
+            scenario.model, 107.4, [dsm_jax._analysis.inputs.resolve(n, scenario.model) for n in BOUNDS], x
         )
         force = dsm_jax.simulate(scenario.replace(model=model), v, warn=False).force
         assert np.max(force) == pytest.approx(peak, rel=1e-6)
@@ -83,7 +83,7 @@ def test_projection_meets_the_constraint():
     import jax
     import jax.numpy as jnp
 
-    from dsm_jax._design import _project
+    from dsm_jax._analysis.design import _project
 
     project = jax.jit(_project, static_argnums=(3, 4))
     rng = np.random.default_rng(0)

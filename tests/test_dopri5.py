@@ -11,11 +11,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import error_within_one_sample
 
 import dsm_jax
-import dsm_jax._integrate as integrate_module
-from dsm_jax._dopri5 import UnrolledDopri5
+import dsm_jax._solver.integrate as integrate_module
+from dsm_jax._solver.dopri5 import UnrolledDopri5
+from tests.helpers import error_within_one_sample
 
 
 def _pendulum(t, y, args):

@@ -8,9 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from dsm_jax._curve import ReferenceCurve
-from dsm_jax._errors import ConfigError
-from dsm_jax._filters import (
+from dsm_jax._curves.curve import ReferenceCurve
+from dsm_jax._curves.filters import (
     CFC_DESIGN_CONSTANT,
     butterworth_filter,
     butterworth_filter_info,
@@ -19,7 +18,8 @@ from dsm_jax._filters import (
     cfc_filter_info,
     cfc_filter_jax,
 )
-from dsm_jax._preprocess import filter_curve
+from dsm_jax._curves.preprocess import filter_curve
+from dsm_jax._errors import ConfigError
 
 CLASSES = (60, 180, 600, 1000)
 RATE_RATIO = 100.0  # sampling rate / class in the frequency-response checks

@@ -25,7 +25,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import (
+
+import dsm_jax
+from tests.helpers import (
     K6_VELOCITY,
     MOTOR_DURATION,
     SUB_LENGTH,
@@ -34,8 +36,6 @@ from helpers import (
     substitute_model,
     with_options,
 )
-
-import dsm_jax
 
 CONVERGED = dict(rtol=1e-12, atol=1e-14, max_steps=8192)
 REL_STEP = 1e-4

@@ -7,9 +7,8 @@ import warnings
 import numpy as np
 import pytest
 
-from dsm_jax._curve import ReferenceCurve
-from dsm_jax._errors import ConfigError, CurveWarning
-from dsm_jax._metrics import (
+from dsm_jax._curves.curve import ReferenceCurve
+from dsm_jax._curves.metrics import (
     compare_curves,
     find_peaks,
     impulse,
@@ -18,7 +17,8 @@ from dsm_jax._metrics import (
     match_peaks,
     r_squared,
 )
-from dsm_jax._preprocess import align_at_contact, check_curve, remove_baseline, resample
+from dsm_jax._curves.preprocess import align_at_contact, check_curve, remove_baseline, resample
+from dsm_jax._errors import ConfigError, CurveWarning
 
 
 def half_sine(t, start, duration, amplitude):

@@ -11,7 +11,11 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import (
+from scipy.integrate import cumulative_trapezoid, quad
+
+import dsm_jax
+from dsm_reference.sharp import _Structure, closed_form_uniform, crush_stop, sharp_simulate
+from tests.helpers import (
     K6_VELOCITY,
     MOTOR_DURATION,
     MOTOR_MASS,
@@ -27,10 +31,6 @@ from helpers import (
     substitute_model,
     with_options,
 )
-from scipy.integrate import cumulative_trapezoid, quad
-from sharp_reference import _Structure, closed_form_uniform, crush_stop, sharp_simulate
-
-import dsm_jax
 
 TIGHT = dict(rtol=1e-10, atol=1e-12, max_steps=8192)
 V_K6 = jnp.asarray(K6_VELOCITY)

@@ -11,10 +11,10 @@ times are checked directly (within 2 us).
 
 import numpy as np
 import pytest
-from helpers import case_from_model, error_within_one_sample
-from sharp_reference import sharp_simulate
 
 import dsm_jax
+from dsm_reference.sharp import sharp_simulate
+from tests.helpers import case_from_model, error_within_one_sample
 
 
 def test_error_metric_is_strict_away_from_jumps():

@@ -15,8 +15,8 @@ import warnings
 import numpy as np
 import pytest
 
+from dsm_jax._curves.readers import FORMATS, detect_format, read_curve
 from dsm_jax._errors import ConfigError, CurveWarning
-from dsm_jax._readers import FORMATS, detect_format, read_curve
 
 FIXTURES = pathlib.Path(__file__).parent / "fixtures" / "curves"
 

@@ -30,8 +30,8 @@ import pytest
 
 import dsm_jax
 from dsm_jax import ConfigError
-from dsm_jax._cli import main
-from dsm_jax._sensitivity import ATOL, RTOL
+from dsm_jax._analysis.sensitivity import ATOL, RTOL
+from dsm_jax._cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "examples" / "substitute_k6.toml"

@@ -116,7 +116,7 @@ def test_no_warning_for_a_good_sample():
 
 def test_wide_intervals_warn():
     """The global path warns when a half-width exceeds 0.1 (here: N = 8 on Ishigami)."""
-    from dsm_jax._sobol import _warn_wide
+    from dsm_jax._analysis.global_sensitivity import _warn_wide
 
     dist = [Uniform(-math.pi, math.pi)] * 3
     with pytest.warns(SampleSizeWarning):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import dsm_jax
-from dsm_jax._simulate import in_chunks
+from dsm_jax._solver.solve import in_chunks
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 
@@ -37,7 +37,7 @@ def test_chunk_size_does_not_change_results(scenario):
     )
     v = np.linspace(85.0, 150.0, 7)
     whole = dsm_jax.simulate(scenario, velocity=v, warn=False)  # 85 m/s outlasts 1.5 ms: not the point
-    import dsm_jax._scenario as sc_module
+    import dsm_jax._solver.simulate as sc_module
 
     old = sc_module.CHUNK
     try:

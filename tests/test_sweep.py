@@ -20,11 +20,11 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import K6_VELOCITY, with_options
 
 import dsm_jax
-from dsm_jax._cli import main
-from dsm_jax._sweep_study import read_table, shard_cases, sweep_from_dict
+from dsm_jax._cli.main import main
+from dsm_jax._io.sweep_study import read_table, shard_cases, sweep_from_dict
+from tests.helpers import K6_VELOCITY, with_options
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 TIGHT = dict(rtol=1e-10, atol=1e-12, max_steps=8192)
@@ -53,7 +53,7 @@ def swept(scenario):
 
 
 def by_hand(model, k_e2, gamma):
-    """The model with motor 2's k_e and the target's gamma set without dsm_jax._inputs."""
+    """The model with motor 2's k_e and the target's gamma set without dsm_jax._analysis.inputs."""
     k = model.projectile.components.stiffness
     model = eqx.tree_at(lambda m: m.projectile.components.stiffness, model, k.at[1].set(k_e2))
     return eqx.tree_at(lambda m: m.target.gamma, model, jnp.asarray(gamma))
@@ -96,8 +96,8 @@ def test_rigid_target_force_scales_with_sin_gamma(swept):
 
 def test_chunk_size_does_not_change_results(scenario, swept, monkeypatch):
     traces = []
-    one_case = dsm_jax._sweep._one_case
-    monkeypatch.setattr(dsm_jax._sweep, "_one_case", lambda *a: traces.append(1) or one_case(*a))
+    one_case = dsm_jax._analysis.sweep._one_case
+    monkeypatch.setattr(dsm_jax._analysis.sweep, "_one_case", lambda *a: traces.append(1) or one_case(*a))
     chunked = dsm_jax.evaluate_cases(scenario, NAMES, VALUES, ts=TS, threshold=40e3, chunk=2)
     dsm_jax.evaluate_cases(scenario, NAMES, VALUES[::-1] * [1.01, 1, 1], ts=TS, threshold=40e3, chunk=2)
     assert len(traces) == 1  # one program for 2 x 3 chunks of new values (the last one padded)
@@ -126,7 +126,7 @@ def test_classification_matches_classify_case_by_case():
 def test_time_grid_covers_the_slowest_case(scenario):
     values = np.array([[60.0, 0.2e-3], [150.0, 0.05e-3]])
     ts = dsm_jax.study_grid(
-        scenario, [dsm_jax._inputs.resolve(n, scenario.model) for n in ("velocity", "t_f")], values
+        scenario, [dsm_jax._analysis.inputs.resolve(n, scenario.model) for n in ("velocity", "t_f")], values
     )
     for v, t_f in values:
         model = eqx.tree_at(lambda m: m.projectile.components.duration, scenario.model, jnp.full(2, t_f))
@@ -361,7 +361,7 @@ def test_npz_output_holds_the_curves(study_dir):
 
 
 def test_envelope_and_heatmap_plots(tmp_path):
-    from dsm_jax._envelope import plot_envelope, plot_heatmap
+    from dsm_jax._plot.sweep import plot_envelope, plot_heatmap
 
     v, g = np.meshgrid([70.0, 90.0, 110.0], [60.0, 90.0], indexing="ij")
     n = v.size

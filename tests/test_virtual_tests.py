@@ -1,4 +1,4 @@
-"""The synthetic virtual-test generator (reference_curves/virtual_test.py) and its shipped curves.
+"""The synthetic virtual-test generator (dsm_reference/virtual_test.py) and its shipped curves.
 
 The generator is an independent 1-D multi-body impact model (not the DSM): these tests check
 its integrator and bookkeeping on small, coarse cases and that the shipped files are complete,
@@ -8,28 +8,18 @@ consistent with their metadata and reproducible.
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from dsm_reference import virtual_test as vt
+
 ROOT = Path(__file__).resolve().parents[1]
 CURVES = ROOT / "reference_curves"
 
-
-def _load_generator():
-    spec = importlib.util.spec_from_file_location("virtual_test", CURVES / "virtual_test.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("virtual_test", module)
-    spec.loader.exec_module(module)
-    return module
-
-
-vt = _load_generator()
 
 #: A coarse substitute structure: 30 shell nodes, the shipped physics otherwise.
 COARSE_SHELL = dataclasses.replace(vt.ShellModel(), nodes=30)

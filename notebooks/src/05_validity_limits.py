@@ -18,7 +18,6 @@
 
 # %%
 import dataclasses
-import sys
 import warnings
 
 import matplotlib.pyplot as plt
@@ -88,15 +87,14 @@ print(f"shell alone at v_ls: s*/L = {1 - np.exp(-mu * v_ls**2 / (2 * P_c)):.4f} 
 #
 # The paper varied $v_i$ for the substitute structure on the Al2024-T3 plate and found DSM
 # and FE in good agreement between 88 and 104.2 m/s (its Fig. 30). We repeat the study
-# against the *synthetic* virtual-test model of `reference_curves/virtual_test.py` (not the
+# against the *synthetic* virtual-test model of `dsm_reference/virtual_test.py` (not the
 # paper's FE): one virtual test per velocity on the K10 plate, about two seconds each, and
 # the DSM for all velocities in one batched call on the same grid. Both curves are CFC 1000
 # filtered before $R^2$, as one would filter FE output. The virtual test has no damage or
 # perforation model, so above $v_{50}$ it cannot show what perforation does to the FE curves.
 
 # %%
-sys.path.insert(0, "../reference_curves")
-import virtual_test as vt  # noqa: E402
+from dsm_reference import virtual_test as vt  # noqa: E402
 
 window_v = np.array([60.0, 70.0, 80.0, 88.0, 96.0, 104.2, 115.0, 130.0, 150.0])
 base = dataclasses.replace(vt.case_by_name("ss_plate_v104"), duration=5.0e-3, sample_interval=2.0e-6)

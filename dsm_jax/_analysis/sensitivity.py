@@ -1,0 +1,365 @@
+r"""Local sensitivities: exact derivatives of the summary outputs and normalised elasticities.
+
+For inputs `p_j` (names as in [`dsm_jax._analysis.inputs`][]) and summary outputs `y_k`
+([`dsm_jax._solver.summary.summarize`][]) at a nominal case, the Jacobian `dy_k/dp_j` is computed
+by forward-mode automatic differentiation through the solver (`jax.jacfwd`, diffrax
+`ForwardMode`) and the elasticity
+
+$$e_{kj} = \frac{p_j}{y_k} \frac{\partial y_k}{\partial p_j}$$
+
+(the % change of `y_k` per % change of `p_j`). Along a velocity sweep the Jacobian is
+`vmap`ped over the velocities. Entries without a meaning are NaN and say why in `notes`:
+
+- `t_peak_s`, `time_above_threshold_s` are piecewise constant on the output grid (an
+  argmax time, a count of samples): their derivative is 0 almost everywhere and undefined
+  at the jumps, so no derivative is reported;
+- `peak_force_N` (a max over grid samples) is differentiable almost everywhere: its
+  derivative is that of the force at the peak sample;
+- an elasticity is undefined where `y_k = 0` (no deflection on a rigid target, a component
+  never reached) or `p_j = 0` (e.g. `c_t = 0`, `x_plas = 0`): there the derivative stands.
+"""
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._errors import ConfigError
+from .._solver.compile import filter_jit
+from .._solver.simulate import Scenario, time_grid
+from .._solver.solve import solve
+from .._solver.summary import OUTPUTS, component_column, summarize
+from . import inputs as _inputs
+
+#: Outputs that are piecewise constant in the inputs, and why no derivative is reported.
+NOT_DIFFERENTIABLE = {
+    "t_peak_s": "time of the grid maximum: piecewise constant in the inputs (jumps between samples)",
+    "time_above_threshold_s": "count of grid samples above the threshold: piecewise constant in the inputs",
+}
+#: Solver tolerances of the sensitivity solves: diffrax freezes the step sizes under
+#: differentiation, so the derivative is that of the primal's discretisation; tight
+#: tolerances make it the converged one (tests/test_gradients.py).
+RTOL, ATOL, MAX_STEPS = 1e-9, 1e-12, 8192
+
+
+def output_unit(name: str) -> str:
+    """SI unit of a summary output, read from its name (`peak_force_N` -> `N`)."""
+    for suffix, unit in (("_Ns", "N*s"), ("_N", "N"), ("_s", "s"), ("_m", "m")):
+        if name.endswith(suffix):
+            return unit
+    return "1"
+
+
+def derivative_unit(output: str, inp: _inputs.Input) -> str:
+    """Unit of `d output / d input`, e.g. `N/(N/m)`."""
+    return f"{output_unit(output)}/({inp.unit})"
+
+
+@dataclasses.dataclass(frozen=True)
+class LocalSensitivity:
+    """Derivatives and elasticities of the summary outputs (SI units).
+
+    - `velocity` [m/s]: the impact velocity, shape `()` or `(n,)` along a sweep; every
+      array below then has that leading axis.
+    - `inputs`, `outputs`: names; `input_units`, `output_units`: their SI units.
+    - `nominal` `(..., n_in)`: input values; `values` `(..., n_out)`: output values.
+    - `derivatives`, `elasticities` `(..., n_out, n_in)`: NaN where not meaningful.
+    - `notes`: why, keyed by output or by `"output / input"`.
+    """
+
+    velocity: np.ndarray
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    input_units: tuple[str, ...]
+    output_units: tuple[str, ...]
+    nominal: np.ndarray
+    values: np.ndarray
+    derivatives: np.ndarray
+    elasticities: np.ndarray
+    notes: dict
+
+    def table(self) -> str:
+        """The elasticities at the nominal case (or the first velocity) as a text table."""
+        e = self.elasticities if self.velocity.ndim == 0 else self.elasticities[0]
+        width = max(12, *(len(n) for n in self.inputs))
+        lines = [f"{'elasticity':<24}" + "".join(f"{n:>{width + 1}}" for n in self.inputs)]
+        for k, out in enumerate(self.outputs):
+            cells = "".join(f"{'n/a' if np.isnan(x) else f'{x:+.4f}':>{width + 1}}" for x in e[k])
+            lines.append(f"{out:<24}{cells}")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict:
+        """JSON-ready: `elasticities`, `derivatives` (`{output: {input: value}}`), `units`, ..."""
+
+        def nested(arr):
+            return {
+                out: {inp: _json(arr[..., k, j]) for j, inp in enumerate(self.inputs)}
+                for k, out in enumerate(self.outputs)
+            }
+
+        return {
+            "velocity_m_s": _json(self.velocity),
+            "nominal": {inp: _json(self.nominal[..., j]) for j, inp in enumerate(self.inputs)},
+            "values": {out: _json(self.values[..., k]) for k, out in enumerate(self.outputs)},
+            "elasticities": nested(self.elasticities),
+            "derivatives": nested(self.derivatives),
+            "units": {
+                "inputs": dict(zip(self.inputs, self.input_units, strict=True)),
+                "outputs": dict(zip(self.outputs, self.output_units, strict=True)),
+                "derivatives": {
+                    out: {inp: f"{ou}/({iu})" for inp, iu in zip(self.inputs, self.input_units, strict=True)}
+                    for out, ou in zip(self.outputs, self.output_units, strict=True)
+                },
+                "elasticities": "1 (% change of the output per % change of the input)",
+            },
+            "notes": dict(self.notes),
+        }
+
+
+def _json(x):
+    """A float, a list of floats or None (for NaN) for JSON."""
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 0:
+        return float(arr) if np.isfinite(arr) else None
+    return [_json(a) for a in arr]
+
+
+@functools.cache
+def _compiled(inputs: tuple, with_threshold: bool):
+    """Jitted `(model, x, velocity, ts, threshold) -> (outputs, jacobian)`, vmapped over rows."""
+
+    def outputs(x, model, velocity, ts, threshold):
+        m, v = _inputs.apply(model, velocity, inputs, x)
+        return summarize(m, solve(m, v, ts, uniform=True), threshold if with_threshold else None)
+
+    def one(model, x, velocity, ts, threshold):
+        jac = jax.jacfwd(outputs)(x, model, velocity, ts, threshold)
+        return outputs(x, model, velocity, ts, threshold), jac
+
+    batched = jax.vmap(one, in_axes=(None, 0, 0, None, None))
+    return filter_jit(batched)
+
+
+def _output_names(model, with_threshold: bool) -> tuple[str, ...]:
+    """The summary outputs in table order: the common ones, each component's peak, the threshold's."""
+    names = [*OUTPUTS, *(component_column(n) for n in model.projectile.components.names)]
+    return tuple(names + ["time_above_threshold_s"] if with_threshold else names)
+
+
+def _elasticity_notes(outputs, inputs, x, y, e) -> dict:
+    notes = {}
+    for k, out in enumerate(outputs):
+        if out in NOT_DIFFERENTIABLE:
+            notes[out] = NOT_DIFFERENTIABLE[out]
+            continue
+        if out == "peak_force_N":
+            notes[out] = (
+                "max over grid samples: differentiable almost everywhere (the peak sample's derivative)"
+            )
+        zero = y[..., k] == 0
+        if np.any(zero):
+            where = "" if zero.size == 1 else f" at {int(np.sum(zero))} of {zero.size} velocities"
+            notes[out] = f"{out} = 0{where}: elasticities undefined there; see the derivatives"
+        for j, inp in enumerate(inputs):
+            bad = np.isnan(e[..., k, j]) & ~zero
+            if not np.any(bad):
+                continue
+            where = "" if bad.size == 1 else f" at {int(np.sum(bad))} of {bad.size} velocities"
+            if np.any(x[..., j] == 0):
+                why = f"{inp.name} = 0{where}: relative change undefined; see the derivative"
+            else:
+                why = f"non-finite derivative{where} (solve failed?)"
+            notes[f"{out} / {inp.name}"] = why
+    return notes
+
+
+def _run(scenario: Scenario, names, velocities: np.ndarray, ts, threshold, rtol, atol, chunk):
+    model = scenario.model
+    names = list(names)
+    if not names:
+        raise ConfigError("inputs = []: name at least one input")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"inputs = {names!r}: an input is named twice")
+    inputs = tuple(_inputs.resolve(n, model, "inputs") for n in names)
+    velocities = np.asarray(velocities, dtype=float)
+    if velocities.ndim != 1 or velocities.size == 0 or not np.all(np.isfinite(velocities) & (velocities > 0)):
+        raise ConfigError(f"velocity = {velocities!r}: must be finite and > 0 m/s")
+    x = np.stack([[_inputs.nominal(model, v, inp) for inp in inputs] for v in velocities])
+    for j, inp in enumerate(inputs):
+        _inputs.check_values(inp, x[:, j], model)
+    ts = time_grid(scenario, float(velocities.min())) if ts is None else np.asarray(ts, dtype=float)
+    tuned = dataclasses.replace(
+        model, adjoint="forward", rtol=rtol, atol=atol, max_steps=max(model.max_steps, MAX_STEPS)
+    )
+    fn = _compiled(inputs, threshold is not None)
+    dtype = model.projectile.length.dtype
+    jts = jnp.asarray(ts, dtype=dtype)
+    thr = jnp.asarray(0.0 if threshold is None else threshold, dtype=dtype)
+    n = velocities.size
+    pad = (-n) % chunk if n > chunk else 0
+    xs = np.concatenate([x, np.repeat(x[-1:], pad, axis=0)])
+    vs = np.concatenate([velocities, np.repeat(velocities[-1:], pad)])
+    size = min(n, chunk)
+    parts = [
+        fn(tuned, jnp.asarray(xs[i : i + size], dtype), jnp.asarray(vs[i : i + size], dtype), jts, thr)
+        for i in range(0, n + pad, size)
+    ]
+    outputs = _output_names(model, threshold is not None)
+    y = np.concatenate([np.stack([p[0][o] for o in outputs], axis=-1) for p in parts])[:n]
+    jac = np.concatenate([np.stack([p[1][o] for o in outputs], axis=-2) for p in parts])[:n]
+    for k, out in enumerate(outputs):
+        if out in NOT_DIFFERENTIABLE:
+            jac[:, k, :] = np.nan
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e = jac * x[:, None, :] / y[:, :, None]
+    e[(y[:, :, None] == 0) | (x[:, None, :] == 0) | ~np.isfinite(e)] = np.nan
+    return inputs, outputs, x, y, jac, e
+
+
+def local_sensitivity(
+    scenario: Scenario,
+    inputs,
+    velocity: float | None = None,
+    *,
+    ts=None,
+    threshold: float | None = None,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> LocalSensitivity:
+    """Derivatives and elasticities of every summary output at one impact velocity.
+
+    **Arguments:**
+
+    - `scenario`: the [`Scenario`][]; its model values are the nominal inputs.
+    - `inputs`: input names, e.g. `["velocity", "k_e", "t_f", "x_plas", "burst_scale"]`.
+    - `velocity`: impact velocity [m/s] (default: the scenario's).
+    - `ts`: output grid [s], evenly spaced (default: [`time_grid`][] at `velocity`).
+    - `threshold`: load threshold [N] of `time_above_threshold_s` (default: not computed).
+    - `rtol`, `atol`: solver tolerances of the sensitivity solves (see `RTOL`).
+
+    **Returns:** a [`LocalSensitivity`][] with `velocity` of shape `()`.
+
+    **Raises:** `ConfigError` (unknown input, bad value) before any solve.
+    """
+    v = scenario.velocity if velocity is None else velocity
+    inputs, outputs, x, y, jac, e = _run(scenario, inputs, np.asarray([v]), ts, threshold, rtol, atol, 1)
+    return _result(np.asarray(float(v)), inputs, outputs, x[0], y[0], jac[0], e[0])
+
+
+def velocity_sensitivity(
+    scenario: Scenario,
+    inputs,
+    velocities,
+    *,
+    ts=None,
+    threshold: float | None = None,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+    chunk: int = 32,
+) -> LocalSensitivity:
+    """[`local_sensitivity`][] along a velocity sweep: the Jacobian `vmap`ped over `velocities` [m/s].
+
+    One grid `ts` serves all velocities (default: [`time_grid`][] at the smallest), and
+    `chunk` velocities are solved per compiled call. The result's arrays have a leading
+    axis of length `len(velocities)`.
+    """
+    velocities = np.asarray(velocities, dtype=float).reshape(-1)
+    inputs, outputs, x, y, jac, e = _run(scenario, inputs, velocities, ts, threshold, rtol, atol, chunk)
+    return _result(velocities, inputs, outputs, x, y, jac, e)
+
+
+def _result(velocity, inputs, outputs, x, y, jac, e) -> LocalSensitivity:
+    return LocalSensitivity(
+        velocity=velocity,
+        inputs=tuple(i.name for i in inputs),
+        outputs=outputs,
+        input_units=tuple(i.unit for i in inputs),
+        output_units=tuple(output_unit(o) for o in outputs),
+        nominal=x,
+        values=y,
+        derivatives=jac,
+        elasticities=e,
+        notes=_elasticity_notes(outputs, inputs, x, y, e),
+    )
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _plotted(result: LocalSensitivity, outputs) -> list[int]:
+    """Indices of the outputs to plot: those asked for that have an elasticity somewhere."""
+    chosen = result.outputs if outputs is None else outputs
+    return [
+        k
+        for k, o in enumerate(result.outputs)
+        if o in chosen and np.any(np.isfinite(result.elasticities[..., k, :]))
+    ]
+
+
+def plot_tornado(result: LocalSensitivity, path, outputs=None, title: str = "") -> None:
+    """Tornado plot of the elasticities at the nominal case: one panel per output, bars sorted by size."""
+    plt = _pyplot()
+    e = result.elasticities if result.velocity.ndim == 0 else result.elasticities[0]
+    panels = _plotted(result, outputs)
+    if not panels:
+        raise ConfigError(f"outputs = {outputs!r}: no output with a defined elasticity to plot")
+    cols = min(3, len(panels))
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(4.2 * cols, 0.35 * len(result.inputs) * rows + 1.4 * rows),
+        squeeze=False,
+        constrained_layout=True,
+    )
+    for ax in axes.flat[len(panels) :]:
+        ax.set_visible(False)
+    for ax, k in zip(axes.flat, panels, strict=False):
+        values = np.nan_to_num(e[k], nan=0.0)
+        order = np.argsort(np.abs(values))
+        labels = [result.inputs[j] + ("" if np.isfinite(e[k, j]) else " (n/a)") for j in order]
+        ax.barh(labels, values[order], color=np.where(values[order] >= 0, "C0", "C3"))
+        ax.axvline(0.0, color="0.3", lw=0.8)
+        ax.set_title(result.outputs[k], fontsize=9)
+        ax.set_xlabel("elasticity (p/y) dy/dp")
+        ax.grid(axis="x", alpha=0.3)
+    fig.suptitle(
+        title or f"local sensitivities at {float(np.atleast_1d(result.velocity)[0]):.4g} m/s", fontsize=10
+    )
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_velocity_sensitivity(result: LocalSensitivity, path, outputs=None, title: str = "") -> None:
+    """Elasticities against impact velocity: one panel per output, one line per input."""
+    if result.velocity.ndim != 1:
+        raise ConfigError("result: needs a velocity sweep (velocity_sensitivity)")
+    plt = _pyplot()
+    panels = _plotted(result, outputs)
+    cols = min(3, len(panels))
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(4.4 * cols, 3.2 * rows), squeeze=False, constrained_layout=True
+    )
+    for ax in axes.flat[len(panels) :]:
+        ax.set_visible(False)
+    for ax, k in zip(axes.flat, panels, strict=False):
+        for j, name in enumerate(result.inputs):
+            ax.plot(result.velocity, result.elasticities[:, k, j], lw=1.2, label=name)
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_title(result.outputs[k], fontsize=9)
+        ax.set_xlabel("impact velocity [m/s]")
+        ax.set_ylabel("elasticity")
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(title or "elasticities along the velocity sweep", fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

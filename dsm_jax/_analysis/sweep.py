@@ -1,0 +1,282 @@
+"""Batched predictions: the model over many cases (input values) in one compiled program.
+
+[`evaluate_cases`][] checks every value first, picks one time grid for the whole study,
+then solves the cases `vmap`ped in chunks of a fixed size (the last one padded), so that one
+program serves any number of cases and memory stays bounded by the chunk. With several
+local devices each chunk is sharded over them along the case axis (`jax.sharding`).
+"""
+
+import functools
+import math
+import warnings
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywidgets
+
+from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
+from .._physics.classify import koechlin_potapov
+from .._solver.compile import filter_jit
+from .._solver.simulate import Scenario, _check_times, estimate_duration, time_grid
+from .._solver.solve import is_uniform, solve
+from .._solver.summary import summarize
+from . import inputs as _inputs
+
+
+def _resolved(scenario: Scenario, inputs) -> list:
+    """Inputs given by name or as resolved [`Input`][]s."""
+    return [_inputs.resolve(i, scenario.model) if isinstance(i, str) else i for i in inputs]
+
+
+def _column(inputs, values, quantity: str, default):
+    """Values [SI] of the cases for a scalar quantity (its column if swept, else `default`)."""
+    out = np.full(values.shape[0], float(default))
+    for j, inp in enumerate(inputs):
+        if inp.quantity == quantity:
+            out = values[:, j]
+    return out
+
+
+def _extreme_model(scenario: Scenario, inputs, values, pick: dict):
+    """The model with each input in `pick` (quantity -> np.min or np.max) at its extreme."""
+    chosen = [(inp, pick[inp.quantity](values[:, j])) for j, inp in enumerate(inputs) if inp.quantity in pick]
+    model, _ = _inputs.apply(
+        scenario.model, scenario.velocity, [c[0] for c in chosen], [c[1] for c in chosen]
+    )
+    return model
+
+
+def study_grid(scenario: Scenario, inputs, values) -> np.ndarray:
+    """One output grid [s] for all the cases, long enough for the slowest.
+
+    The duration is [`estimate_duration`][] with the smallest velocity, the longest `t_f`,
+    the heaviest and the softest target of the study (an upper bound of every case's
+    estimate), and at least the scenario's own `duration`. The spacing is the scenario's
+    (when it gives `duration` and `samples`) or that of [`time_grid`][] for the shortest `t_f`.
+    `inputs`: names (or resolved inputs); `values`: `(n, len(inputs))` [SI].
+    """
+    inputs = _resolved(scenario, inputs)
+    v_min = float(np.min(_column(inputs, values, "velocity", scenario.velocity)))
+    longest = _extreme_model(scenario, inputs, values, {"t_f": np.max, "m_t": np.max, "k_t": np.min})
+    duration = max(estimate_duration(longest, v_min), scenario.duration or 0.0)
+    if scenario.duration and scenario.samples:
+        samples = math.ceil((scenario.samples - 1) * duration / scenario.duration - 1e-9) + 1
+        return np.linspace(0.0, duration, samples)
+    finest = _extreme_model(scenario, inputs, values, {"t_f": np.min})
+    return time_grid(scenario.replace(model=finest, duration=duration), v_min)
+
+
+def _one_case(model, inputs, x, ts, threshold, uniform: bool, curves: bool):
+    """Summary of one case: `x` [SI] holds the values of `inputs`, then the velocity (traceable)."""
+    model, velocity = _inputs.apply(model, x[-1], inputs, x[:-1])
+    sol = solve(model, velocity, ts, uniform=uniform)
+    out = summarize(model, sol, threshold)
+    ends = sol.contact_time + model.projectile.components.duration
+    out["_running"] = jnp.isnan(sol.crush_end_time) | jnp.any(jnp.nan_to_num(ends, nan=-jnp.inf) > ts[-1])
+    out["_result"] = sol.result._value
+    out["_finite"] = jnp.all(jnp.isfinite(sol.force))
+    if curves:
+        out["force"] = sol.force
+    return out
+
+
+@functools.cache
+def _program(inputs: tuple, uniform: bool, curves: bool):
+    """The compiled batch program of a study (cached: one per input set and output kind)."""
+
+    def batch(model, xs, ts, threshold):
+        return jax.vmap(lambda x: _one_case(model, inputs, x, ts, threshold, uniform, curves))(xs)
+
+    return filter_jit(batch)
+
+
+def _sharding(devices, chunk: int):
+    """A sharding of the case axis over `devices` (None for one device) and the rounded chunk."""
+    devices = list(jax.local_devices() if devices is None else devices)
+    if len(devices) <= 1:
+        return None, chunk
+    mesh = jax.sharding.Mesh(np.asarray(devices), ("case",))
+    chunk = len(devices) * math.ceil(chunk / len(devices))
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("case")), chunk
+
+
+def _shown(inp, value: float) -> str:
+    """A value for a message, in the unit of the input's column (angles in deg)."""
+    if inp.column_factor != 1.0:
+        return f"{value * inp.column_factor:.6g} {inp.column.rsplit('_', 1)[-1]}"
+    return f"{value:.6g} {inp.unit}"
+
+
+def _describe(inputs, values, bad, index) -> str:
+    """The input values of the cases in `bad` (a mask), for messages: at most five."""
+    idx = np.flatnonzero(bad)
+    shown = []
+    for i in idx[:5]:
+        parts = [f"{inp.name} = {_shown(inp, values[i, j])}" for j, inp in enumerate(inputs)]
+        shown.append(f"case {index[i]} ({', '.join(parts) or 'nominal'})")
+    more = f" and {idx.size - 5} more" if idx.size > 5 else ""
+    return "; ".join(shown) + more
+
+
+def classify_cases(scenario: Scenario, inputs, values) -> tuple[np.ndarray, np.ndarray]:
+    """Soft/hard class and validity flag of every case (MODEL.md section 3), vectorised.
+
+    The same rules as [`classify`][]: the projectile quantities (`v_ls`, `m_p`) are computed
+    (`vmap`ped) once per distinct value of the inputs that change them, the criteria as arrays.
+    `inputs`: names (or resolved inputs); `values`: `(n, len(inputs))` [SI]. Returns
+    `(impact, valid)`, arrays of shape `(n,)`.
+    """
+    inputs = _resolved(scenario, inputs)
+    velocity = _column(inputs, values, "velocity", scenario.velocity)
+    relevant = [j for j, inp in enumerate(inputs) if inp.quantity in ("mass", "burst_scale", "mass_scale")]
+    keys, group = np.unique(values[:, relevant], axis=0, return_inverse=True)
+
+    def projectile(key):
+        model, _ = _inputs.apply(scenario.model, 0.0, [inputs[j] for j in relevant], key)
+        return model.projectile.lower_limit_velocity, model.projectile.total_mass
+
+    v_ls, m_p = (np.asarray(a)[group.reshape(-1)] for a in jax.vmap(projectile)(jnp.asarray(keys)))
+    c = scenario.classification
+    soft = np.ones(velocity.shape, bool)
+    v50 = None
+    voted = False
+    if c is not None and c.has_koechlin_potapov:
+        soft &= koechlin_potapov(c.sigma_C, c.sigma_tC, c.rho, velocity) < 1.0
+        voted = True
+    if c is not None and c.has_perforation:
+        v50 = np.sqrt(2.0 * c.C_s * c.L_u * c.h**2 / m_p) / math.cos(c.beta)  # ballistic_limit, vectorised
+        energy = 0.5 * m_p * (velocity * math.cos(c.beta)) ** 2
+        soft &= ~(energy > c.C_s * c.L_u * c.h**2)
+        voted = True
+    hard_model = scenario.model.hard
+    if not voted:
+        soft[:] = not hard_model
+    valid = velocity >= v_ls
+    if hard_model and v50 is not None:
+        valid &= velocity <= v50
+    if not hard_model:
+        valid &= soft
+    return np.where(soft, "soft", "hard"), valid
+
+
+def evaluate_cases(
+    scenario: Scenario,
+    names,
+    values,
+    *,
+    ts=None,
+    threshold=None,
+    chunk: int = 1024,
+    curves: bool = False,
+    progress: bool = False,
+    devices=None,
+    index=None,
+) -> dict[str, np.ndarray]:
+    """Evaluate a scenario over many cases in one compiled, chunked program.
+
+    **Arguments:**
+
+    - `scenario`: the [`Scenario`][] whose inputs are varied.
+    - `names`: input names (see `dsm_jax._analysis.inputs`: `"velocity"`, `"gamma"`, `"k_e[motor 1]"`).
+    - `values`: array of shape `(n, len(names))`, the inputs' values in SI units.
+    - `ts`: output times [s] shared by all cases (default: [`study_grid`][]).
+    - `threshold`: load threshold [N] for `time_above_threshold_s`.
+    - `chunk`: cases per compiled call (bounds memory; rounded up to a multiple of the
+      number of devices).
+    - `curves`: also return `force` `(n, len(ts))` [N] and `ts` [s].
+    - `progress`: show a progress bar with the remaining time (tqdm, on stderr).
+    - `devices`: devices to shard the case axis over (default: all local devices).
+    - `index`: case numbers used in messages (default `0..n-1`).
+
+    **Returns:** a dict of numpy arrays of shape `(n,)`: the outputs of `summarize`
+    (`peak_force_N`, `t_peak_s`, `impulse_Ns`, `max_deflection_m`, `peak_<component>_N`,
+    `time_above_threshold_s`), `impact` (`"soft"`/`"hard"`) and `valid`.
+
+    **Raises:** `ConfigError` for an unknown input or a bad value (before any solve);
+    `SolveError` naming the cases whose solve failed. Warns `DurationWarning` for cases
+    still running at the end of `ts` and `ValidityWarning` for cases outside the validity range.
+    """
+    model = scenario.model
+    if isinstance(names, str):
+        raise ConfigError(f"names = {names!r}: must be a list of input names, not one string")
+    inputs = tuple(_inputs.resolve(name, model, field="names") for name in names)
+    if len({inp.name for inp in inputs}) != len(inputs):
+        raise ConfigError(f"names = {list(names)!r}: an input is named twice")
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[1] != len(inputs):
+        raise ConfigError(
+            f"values: shape {values.shape}, expected (n, {len(inputs)}) for names {list(names)}"
+        )
+    if values.shape[0] == 0:
+        raise ConfigError("values: no cases (shape (0, ...)); give at least one row")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ConfigError(f"chunk = {chunk!r}: must be an integer >= 1")
+    for j, inp in enumerate(inputs):
+        _inputs.check_values(inp, values[:, j], model, field=f"names[{j}] = {inp.name!r}")
+    if threshold is not None and not (np.isfinite(threshold) and threshold >= 0):
+        raise ConfigError(f"threshold = {threshold!r}: must be a finite force >= 0 N")
+    ts = study_grid(scenario, inputs, values) if ts is None else _check_times(ts)
+    velocity = _column(inputs, values, "velocity", scenario.velocity)
+    n = values.shape[0]
+    index = np.arange(n) if index is None else np.asarray(index)
+    where = f"{scenario.name}: " if scenario.name else ""
+
+    sharding, chunk = _sharding(devices, chunk)
+    # Fewer cases than a chunk: pad to a power of two, so that few programs serve all small studies.
+    n_dev = 1 if sharding is None else sharding.mesh.size
+    chunk = min(chunk, n_dev * math.ceil(2 ** math.ceil(math.log2(n)) / n_dev))
+    dtype = model.projectile.length.dtype
+    xs = np.concatenate([values, velocity[:, None]], axis=1).astype(dtype)
+    xs = np.concatenate([xs, np.repeat(xs[-1:], (-n) % chunk, axis=0)])
+    program = _program(inputs, is_uniform(ts), bool(curves))
+    ts_j = jnp.asarray(ts, dtype=dtype)
+    threshold_j = None if threshold is None else jnp.asarray(threshold, dtype=dtype)
+    parts = []
+    with tqdm(total=n, disable=not progress, unit="case", desc="sweep", smoothing=0.1) as bar:
+        pending = None
+        for start in range(0, xs.shape[0], chunk):
+            block = jnp.asarray(xs[start : start + chunk])
+            if sharding is not None:
+                block = jax.device_put(block, sharding)
+            # Dispatch the next chunk before copying the previous one out: the device keeps busy.
+            out = program(model, block, ts_j, threshold_j)
+            if pending is not None:
+                parts.append(jax.tree.map(np.asarray, pending))
+                bar.update(min(chunk, n - bar.n))
+            pending = out
+        parts.append(jax.tree.map(np.asarray, pending))
+        bar.update(n - bar.n)
+    result = {k: np.concatenate([p[k] for p in parts])[:n] for k in parts[0]}
+
+    codes = result.pop("_result")
+    failed = (codes != 0) | ~result.pop("_finite")
+    running = result.pop("_running")
+    if np.any(failed):
+        reasons = sorted({str(diffrax.RESULTS._index_to_message[c]) for c in codes[failed] if c != 0})
+        raise SolveError(
+            f"{where}the solve failed for {int(failed.sum())} of {n} cases: "
+            f"{_describe(inputs, values, failed, index)}: {'; '.join(reasons) or 'non-finite force'}. Raise "
+            "model.max_steps or loosen model.rtol if the step limit was hit; else check the inputs."
+        )
+    if np.any(running):
+        warnings.warn(
+            f"{where}{int(running.sum())} of {n} cases are still going on at the end of the simulated time "
+            f"({ts[-1] * 1e3:.4g} ms): {_describe(inputs, values, running, index)}; lengthen the time grid",
+            DurationWarning,
+            stacklevel=2,
+        )
+    impact, valid = classify_cases(scenario, inputs, values)
+    if not np.all(valid):
+        warnings.warn(
+            f"{where}{int((~valid).sum())} of {n} cases are outside the validity range (MODEL.md section 3): "
+            f"{_describe(inputs, values, ~valid, index)}; see dsm_jax.classify for the reasons",
+            ValidityWarning,
+            stacklevel=2,
+        )
+    result["impact"] = impact
+    result["valid"] = valid
+    if curves:
+        result["ts"] = np.asarray(ts)
+    return result

@@ -1,0 +1,153 @@
+"""The one `diffeqsolve` call, saved at the solver's steps, and its reverse-mode derivative.
+
+`adjoint = "reverse"` differentiates the solve by the discrete adjoint of its accepted
+steps, from the states the forward solve saved anyway: one vector-Jacobian product of each
+Dopri5 step, the last step first. This is the derivative diffrax's
+`RecursiveCheckpointAdjoint` computes (`adjoint = "checkpoint"`): diffrax stops the gradient
+through the step-size controller, so the step times are constants and only the last step
+moves with `t1`. What differs is the cost: diffrax's checkpointed loop carries its whole
+loop state (solver, controller and save buffers) through its reverse pass; here a plain loop
+re-evaluates each step once, from its saved state, inside the step's VJP. One curve's
+gradient costs ~2.9x its forward solve (diffrax's: ~4.3x, benchmarks/README.md), and it
+compiles faster. tests/test_adjoint.py checks that the two agree to round-off. Like
+diffrax's, it is reverse mode only: `jax.jvp` needs `adjoint = "forward"`.
+"""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+from .._physics.model import DroneStrikeModel
+from .dopri5 import UnrolledDopri5
+
+
+class Steps(eqx.Module):
+    """The solver's accepted steps (scaled variables), padded to `max_steps + 1` rows.
+
+    - `ts`: step times, from `t0` to `t1` (padding: `inf`).
+    - `xs`: the state at each step time.
+    - `rates`: its time derivative, first `n_rates` entries (those the output interpolates).
+    - `count`: number of valid rows (accepted steps + 1); `result`: diffrax's result code.
+    """
+
+    ts: jax.Array
+    xs: jax.Array
+    rates: jax.Array
+    count: jax.Array
+    result: diffrax.RESULTS
+
+
+def _diffeqsolve(model: DroneStrikeModel, x0, args, t1, n_rates: int, adjoint) -> Steps:
+    weights = model.error_weights().astype(x0.dtype)
+
+    def error_norm(error):
+        return jnp.sqrt(jnp.mean((weights * error) ** 2))
+
+    def with_rates(t, x, args):
+        return x, model.scaled_vector_field(t, x, args)[:n_rates]
+
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(model.scaled_vector_field),
+        UnrolledDopri5(),
+        t0=jnp.zeros_like(t1),
+        t1=t1,
+        dt0=1e-3 * jnp.ones_like(t1),
+        y0=x0,
+        args=args,
+        saveat=diffrax.SaveAt(t0=True, steps=True, fn=with_rates),
+        stepsize_controller=diffrax.PIDController(
+            rtol=model.rtol,
+            atol=model.atol,
+            pcoeff=model.pcoeff,
+            icoeff=model.icoeff,
+            dtmax=0.05,
+            norm=error_norm,
+        ),
+        max_steps=model.max_steps,
+        adjoint=adjoint,
+        throw=False,
+    )
+    xs, rates = sol.ys
+    return Steps(sol.ts, xs, rates, sol.stats["num_accepted_steps"] + 1, sol.result)
+
+
+def integrate(model: DroneStrikeModel, x0, args, t1, n_rates: int) -> Steps:
+    """Integrate the scaled DSM ODE from `x0` at `t = 0` to `t1`, `args = (v_i, scale, time)`.
+
+    Differentiable in every input by the method `model.adjoint` names.
+    """
+    if model.adjoint == "forward":
+        return _diffeqsolve(model, x0, args, t1, n_rates, diffrax.ForwardMode())
+    if model.adjoint == "checkpoint":
+        checkpointed = diffrax.RecursiveCheckpointAdjoint(checkpoints=model.max_steps)
+        return _diffeqsolve(model, x0, args, t1, n_rates, checkpointed)
+    return _integrate_reverse((model, x0, args, t1), n_rates)
+
+
+@eqx.filter_custom_vjp
+def _integrate_reverse(inputs, n_rates):
+    model, x0, args, t1 = inputs
+    return _diffeqsolve(model, x0, args, t1, n_rates, diffrax.RecursiveCheckpointAdjoint())
+
+
+@_integrate_reverse.def_fwd
+def _integrate_reverse_fwd(perturbed, inputs, n_rates):
+    steps = _integrate_reverse.fn(inputs, n_rates)
+    return steps, (steps.ts, steps.xs, steps.count)
+
+
+@_integrate_reverse.def_bwd
+def _integrate_reverse_bwd(residuals, grad, perturbed, inputs, n_rates):
+    ts, xs, count = residuals
+    model, x0, args, t1 = inputs
+    # Only the perturbed leaves of the model and the arguments are differentiated.
+    diff, fixed = eqx.partition((model, args), (perturbed[0], perturbed[2]))
+
+    def zeros_if_none(ct, like):
+        return jnp.zeros_like(like) if ct is None else ct
+
+    ct_ts = zeros_if_none(grad.ts, ts)
+    ct_xs = zeros_if_none(grad.xs, xs)
+    ct_rates = zeros_if_none(grad.rates, xs[:, :n_rates])
+
+    def field(t, x, d):
+        m, a = eqx.combine(d, fixed)
+        return m.scaled_vector_field(t, x, a)
+
+    def step(t_a, t_b, x, d):
+        """One accepted step (the state at `t_b`) and the saved rates at its start."""
+        f0 = field(t_a, x, d)
+        term = diffrax.ODETerm(lambda t, y, _: field(t, y, d))
+        x1 = UnrolledDopri5().step(term, t_a, t_b, x, None, f0, False)[0]
+        return x1, f0[:n_rates]
+
+    last = count - 1
+    _, vjp_end = jax.vjp(lambda t, x, d: field(t, x, d)[:n_rates], ts[last], xs[last], diff)
+    ct_t1, ct_x, ct_diff = vjp_end(ct_rates[last])
+    ct_t1 = ct_t1 + ct_ts[last]
+    ct_x = ct_x + ct_xs[last]
+    # The step times are constants except the last one, t1 (diffrax's convention): the last
+    # step is differentiated in its end time too, the others are not.
+    k = last - 1
+    _, vjp_last = jax.vjp(lambda t_b, x, d: step(ts[k], t_b, x, d), ts[last], xs[k], diff)
+    ct_tb, ct_xk, ct_dk = vjp_last((ct_x, ct_rates[k]))
+    carry = (ct_xk + ct_xs[k], jax.tree.map(jnp.add, ct_diff, ct_dk))
+
+    def backward_step(i, carry):
+        ct_x, ct_diff = carry
+        k = last - 2 - i
+        _, vjp = jax.vjp(lambda x, d: step(ts[k], ts[k + 1], x, d), xs[k], diff)
+        ct_xk, ct_dk = vjp((ct_x, ct_rates[k]))
+        return ct_xk + ct_xs[k], jax.tree.map(jnp.add, ct_diff, ct_dk)
+
+    ct_x, ct_diff = lax.fori_loop(0, last - 1, backward_step, carry)
+    ct_t1 = ct_t1 + ct_tb
+    ct_model, ct_args = ct_diff
+    return (
+        ct_model,
+        ct_x if perturbed[1] else None,
+        ct_args,
+        ct_t1 if perturbed[3] else None,
+    )

@@ -1,0 +1,259 @@
+"""Scenarios (model + impact conditions) and the checked entry point [`simulate`][]."""
+
+import dataclasses
+import functools
+import math
+import warnings
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import _check
+from .._errors import ConfigError, DurationWarning, SolveError
+from .._physics.classify import ClassificationInputs, classify, warn_if_invalid
+from .._physics.model import DroneStrikeModel
+from .compile import filter_jit
+from .solve import ImpactSolution, in_chunks, is_uniform, solve
+
+#: Velocities solved per compiled call in a batch (bounds memory; one program for any n).
+CHUNK = 1024
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A model with its impact conditions: what an input file or a preset describes.
+
+    - `model`: the [`DroneStrikeModel`][].
+    - `velocity`: default impact velocity `v_i` [m/s].
+    - `duration` [s], `samples`: output grid (`None`: estimated, see [`time_grid`][]).
+    - `classification`: inputs of the soft/hard classification, or `None`.
+    - `name`, `source`: description and the file it came from.
+    """
+
+    model: DroneStrikeModel
+    velocity: float
+    duration: float | None = None
+    samples: int | None = None
+    classification: ClassificationInputs | None = None
+    name: str = ""
+    source: str = ""
+    about: dict = dataclasses.field(default_factory=dict)
+
+    def replace(self, **changes) -> "Scenario":
+        """A copy with some fields changed (the scenario itself is never modified)."""
+        return dataclasses.replace(self, **changes)
+
+
+def estimate_duration(model: DroneStrikeModel, velocity: float) -> float:
+    """Simulated time [s] long enough for the crush, every pulse and (hard) half a target period."""
+    comp = model.projectile.components
+    pulse = float(jnp.max(comp.duration)) if comp.count else 0.0
+    duration = 1.5 * float(model.projectile.length) / velocity + 1.5 * pulse
+    if model.hard:
+        tgt = model.target
+        if float(tgt.stiffness) > 0:
+            duration += math.pi * math.sqrt(float(tgt.mass) / float(tgt.stiffness))
+    return duration
+
+
+def time_grid(scenario: Scenario, velocity: float | None = None) -> np.ndarray:
+    """The scenario's output grid [s]: `samples` points on `[0, duration]`.
+
+    Defaults: `duration` from [`estimate_duration`][] at the (smallest) velocity; `samples`
+    giving at least 50 points per shortest pulse, rounded up to a multiple of 500 plus 1
+    (so that neighbouring velocities share one compiled program).
+    """
+    velocity = scenario.velocity if velocity is None else velocity
+    duration = scenario.duration or estimate_duration(scenario.model, velocity)
+    samples = scenario.samples
+    if samples is None:
+        comp = scenario.model.projectile.components
+        dt = float(jnp.min(comp.duration)) / 50 if comp.count else duration / 1000
+        samples = 500 * math.ceil(max(duration / dt, 1000) / 500) + 1
+        samples = min(samples, 20001)
+    return np.linspace(0.0, duration, samples)
+
+
+@dataclasses.dataclass(frozen=True)
+class Prediction:
+    """What [`simulate`][] returns: curves and diagnostics as numpy arrays (SI units).
+
+    For several velocities every array has a leading axis of length `n`; `ts` is shared.
+    `solution` holds the raw [`ImpactSolution`][], `classification` one entry per velocity.
+    """
+
+    velocity: np.ndarray
+    ts: np.ndarray
+    force: np.ndarray
+    solution: ImpactSolution
+    classification: tuple
+    component_names: tuple[str, ...]
+
+    def __getattr__(self, name):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        try:
+            return np.asarray(getattr(self.solution, name))
+        except AttributeError:
+            raise AttributeError(f"Prediction has no attribute {name!r}") from None
+
+    @property
+    def valid(self) -> np.ndarray:
+        return np.asarray([c.valid for c in self.classification])
+
+    def diagnostics(self) -> list[dict]:
+        """One dict per velocity: scalar diagnostics with units in the keys."""
+        sol = jax.tree.map(np.asarray, self.solution)
+        batched = self.velocity.ndim == 1
+        rows = []
+        for j, v in enumerate(np.atleast_1d(self.velocity)):
+
+            def pick(a, j=j):
+                return a[j] if batched else a
+
+            row = {
+                "velocity_m_s": float(v),
+                "peak_force_N": float(pick(sol.peak_force)),
+                "t_peak_s": float(pick(sol.peak_time)),
+                "impulse_Ns": float(pick(sol.impulse)),
+                "max_deflection_m": float(pick(sol.max_deflection)),
+                "crush_end_s": float(pick(sol.crush_end_time)),
+                "num_steps": int(pick(sol.num_steps)),
+                "components": [
+                    {
+                        "name": name,
+                        "t0_s": float(pick(sol.contact_time)[i]),
+                        "V_m_s": float(pick(sol.contact_velocity)[i]),
+                        "restitution": float(pick(sol.restitution)[i]),
+                    }
+                    for i, name in enumerate(self.component_names)
+                ],
+                "impact": self.classification[j].impact,
+                "valid": self.classification[j].valid,
+            }
+            rows.append(row)
+        return rows
+
+
+@functools.cache
+def _compiled(batched: bool, uniform: bool):
+    one = functools.partial(solve, uniform=uniform)
+    if batched:
+        return filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)))
+    return filter_jit(one)
+
+
+def _check_times(ts) -> np.ndarray:
+    arr = np.asarray(ts, dtype=float)
+    _check.require(arr.ndim == 1 and arr.size >= 2, "ts", arr, "must be a 1-D grid of >= 2 times")
+    _check.finite("ts", arr)
+    _check.strictly_increasing("ts", arr)
+    _check.require(arr[0] >= 0, "ts", arr, "must start at t >= 0 (t = 0 is first contact)")
+    return arr
+
+
+def _check_velocities(velocity) -> np.ndarray:
+    arr = np.asarray(velocity, dtype=float)
+    _check.require(arr.ndim <= 1 and arr.size >= 1, "velocity", arr, "must be a scalar or a 1-D array")
+    _check.finite("velocity", arr)
+    _check.require(bool(np.all(arr > 0)), "velocity", arr, "must be > 0 m/s")
+    return arr
+
+
+def _velocities(v: np.ndarray) -> str:
+    """The velocities named in a message: all of them when few, else count and range."""
+    if v.size <= 8:
+        return "v_i = " + ", ".join(f"{x:.6g}" for x in v) + " m/s"
+    return f"{v.size} velocities between {v.min():.6g} and {v.max():.6g} m/s"
+
+
+def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str) -> None:
+    results = np.atleast_1d(np.asarray(sol.result._value))
+    finite = np.atleast_1d(np.all(np.isfinite(np.asarray(sol.force)), axis=-1))
+    bad = (results != 0) | ~finite
+    if not np.any(bad):
+        return
+    v = _velocities(np.atleast_1d(velocities)[bad])
+    codes = set(results[bad].tolist())
+    reason = "; ".join(sorted(str(diffrax.RESULTS._index_to_message[c]) for c in codes if c != 0))
+    if not np.all(np.atleast_1d(finite)[bad]) and not reason:
+        reason = "non-finite force (check the inputs)"
+    raise SolveError(
+        f"{name or 'scenario'}: the solve failed at {v}: "
+        f"{reason or 'non-finite force'}. Raise model.max_steps or loosen model.rtol if the "
+        "step limit was hit."
+    )
+
+
+def _warn_truncated(model, sol: ImpactSolution, velocities, ts) -> None:
+    running = np.isnan(np.atleast_1d(np.asarray(sol.crush_end_time)))
+    t0 = np.atleast_2d(np.asarray(sol.contact_time))
+    ends = t0 + np.asarray(model.projectile.components.duration)[None, :]
+    running |= np.any(np.nan_to_num(ends, nan=-np.inf) > ts[-1], axis=-1)
+    if np.any(running):
+        v = np.atleast_1d(velocities)[running]
+        warnings.warn(
+            f"at {_velocities(v)} the impact is still going on at the end "
+            f"of the simulated time ({ts[-1] * 1e3:.4g} ms): lengthen impact.duration or ts",
+            DurationWarning,
+            stacklevel=3,
+        )
+
+
+def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True) -> Prediction:
+    """Predict the contact force-time curve(s) of a scenario.
+
+    **Arguments:**
+
+    - `scenario`: a [`Scenario`][] (from [`load_config`][] or [`preset`][]).
+    - `velocity`: impact velocity [m/s], a scalar or an array of shape `(n,)`
+      (default: the scenario's). An array is solved in one `vmap`ped program.
+    - `ts`: output times [s] (default: [`time_grid`][] at the smallest velocity).
+    - `warn`: emit a [`ValidityWarning`][] for velocities outside the validity range.
+
+    **Returns:** a [`Prediction`][] with `ts`, `force` (N, shape `(len(ts),)` or
+    `(n, len(ts))`) and the diagnostics.
+
+    **Raises:** `ConfigError` on bad input (before any solve); `SolveError` naming the
+    velocities whose solve failed.
+    """
+    v = _check_velocities(scenario.velocity if velocity is None else velocity)
+    ts = time_grid(scenario, float(np.min(v))) if ts is None else _check_times(ts)
+    model = scenario.model
+    dtype = model.projectile.length.dtype
+    run = _compiled(v.ndim == 1, is_uniform(ts))
+    jts = jnp.asarray(ts, dtype=dtype)
+    if v.ndim == 1:
+        sol = in_chunks(lambda x: run(model, x, jts), jnp.asarray(v, dtype=dtype), CHUNK)
+    else:
+        sol = run(model, jnp.asarray(v, dtype=dtype), jts)
+    _raise_failures(sol, v, scenario.name)
+    classes = tuple(classify(model, scenario.classification, float(x)) for x in np.atleast_1d(v))
+    if warn:
+        for c in classes:
+            warn_if_invalid(c)
+        _warn_truncated(model, sol, v, ts)
+    return Prediction(
+        velocity=v,
+        ts=np.asarray(ts),
+        force=np.asarray(sol.force),
+        solution=sol,
+        classification=classes,
+        component_names=model.projectile.components.names,
+    )
+
+
+def astype(model: DroneStrikeModel, dtype, rtol: float | None = None, atol: float | None = None):
+    """The model with every floating-point array cast to `dtype` (the float32 path).
+
+    `rtol`, `atol` replace the solver tolerances; with `jnp.float32` use e.g.
+    `rtol=1e-5, atol=1e-7` (the float64 defaults are below float32 resolution).
+    """
+    if jnp.dtype(dtype) == jnp.float64 and not jax.config.jax_enable_x64:
+        raise ConfigError("dtype = float64: enable it with jax.config.update('jax_enable_x64', True)")
+    cast = jax.tree.map(lambda x: x.astype(dtype) if eqx.is_inexact_array(x) else x, model)
+    changes = {k: v for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
+    return dataclasses.replace(cast, **changes) if changes else cast

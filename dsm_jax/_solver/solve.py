@@ -1,0 +1,267 @@
+"""The solution of one impact on the caller's time grid.
+
+The solver saves its own steps (with the state's time derivatives); the output grid is
+filled afterwards by cubic Hermite interpolation between steps. Saving at every output
+time inside the solver's loop costs several times the integration itself.
+"""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._physics.model import DroneStrikeModel
+from .compile import jit
+from .integrate import integrate
+
+
+class ImpactSolution(eqx.Module):
+    """The force-time curve of one impact and its diagnostics (SI units).
+
+    **Fields:**
+
+    - `ts` [s], `force` [N]: the normal contact force on the output grid.
+    - `crushed_length` [m], `relative_velocity` [m/s]: `s(t)` and `v(t)`.
+    - `target_displacement` [m]: `y(t)` (zeros for a rigid target).
+    - `contact_time` [s], `contact_velocity` [m/s]: `t0_i` and `V_i` of each component
+      (NaN where `reached` is false: the crush front never got there in the simulated time).
+      Soft impact: `t0_i` is where `s(t)` crosses the component's start (less its offset) on
+      the cubic interpolant of the solver's steps; hard impact: from the integrated `tau_i`.
+    - `crush_end_time` [s]: first output time with `v <= 0` or `s >= L`, when the rear
+      part stopped or was used up (NaN if not within `ts`).
+    - `peak_force` [N], `peak_time` [s], `impulse` [N s] (trapezoid over `ts`),
+      `max_deflection` [m].
+    - `restitution`: implied coefficient of restitution of each component's pulse.
+    - `result`: the diffrax result code; `num_steps`: accepted solver steps.
+    """
+
+    ts: jnp.ndarray
+    force: jnp.ndarray
+    crushed_length: jnp.ndarray
+    relative_velocity: jnp.ndarray
+    target_displacement: jnp.ndarray
+    contact_time: jnp.ndarray
+    contact_velocity: jnp.ndarray
+    reached: jnp.ndarray
+    crush_end_time: jnp.ndarray
+    peak_force: jnp.ndarray
+    peak_time: jnp.ndarray
+    impulse: jnp.ndarray
+    max_deflection: jnp.ndarray
+    restitution: jnp.ndarray
+    result: diffrax.RESULTS
+    num_steps: jnp.ndarray
+
+
+def _step_index(t_steps, valid, n_saved, tq, uniform: bool):
+    """Index `k` of the solver interval `[t_k, t_k+1]` holding each query time.
+
+    On a uniform grid each step's position among the queries is arithmetic, and a count
+    of steps up to each query (a cumulative sum) replaces the binary search.
+    """
+    if uniform:
+        n = tq.shape[0]
+        spacing = (tq[-1] - tq[0]) / (n - 1)
+        pos = jnp.clip(jnp.ceil((t_steps - tq[0]) / spacing), 0, n).astype(jnp.int32)
+        pos = jnp.where(valid, pos, n)
+        # A step time within rounding of a query must count as <= it (side="right").
+        pos = jnp.where((pos > 0) & (pos <= n) & (tq[jnp.clip(pos - 1, 0, n - 1)] >= t_steps), pos - 1, pos)
+        count = jnp.zeros(n + 1, jnp.int32).at[pos].add(1)
+        idx = jnp.cumsum(count)[:-1] - 1
+    else:
+        idx = jnp.searchsorted(t_steps, tq, side="right") - 1
+    return jnp.clip(idx, 0, n_saved - 2)
+
+
+def _cubic(y_a, y_b, hd_a, hd_b):
+    """Coefficients `c0..c3` in `theta` of the cubic Hermite through `y_a`, `y_b` with slopes
+    `hd_a`, `hd_b` (per unit `theta`: the interval length times dy/dt)."""
+    return y_a, hd_a, 3.0 * (y_b - y_a) - 2.0 * hd_a - hd_b, 2.0 * (y_a - y_b) + hd_a + hd_b
+
+
+def _hermite(t_steps, n_saved, y_steps, dy_steps, tq, uniform: bool = False):
+    """Cubic Hermite interpolation of `y` at the query times `tq`.
+
+    `t_steps` holds `n_saved` increasing step times followed by padding (`inf`). The
+    padding is replaced by the last valid step (so that no `inf` meets a derivative). Each
+    query gathers the values and slopes at its interval's two ends and forms the cubic
+    itself: gathering one packed row of precomputed coefficients per query instead costs
+    twice as much (the wide gathered rows are written out in full, in a batch 14 values a
+    query).
+    """
+    valid = jnp.arange(t_steps.shape[0]) < n_saved
+    last = n_saved - 1
+    t = jnp.where(valid, t_steps, t_steps[last])
+    y = jnp.where(valid[:, None], y_steps, y_steps[last])
+    d = jnp.where(valid[:, None], dy_steps, 0.0)
+    i = _step_index(t_steps, valid, n_saved, tq, uniform)
+    t_a, t_b = t[i], t[i + 1]
+    h = (t_b - t_a)[:, None]
+    theta = jnp.clip((tq[:, None] - t_a[:, None]) / h, 0.0, 1.0)
+    c0, c1, c2, c3 = _cubic(y[i], y[i + 1], h * d[i], h * d[i + 1])
+    return c0 + theta * (c1 + theta * (c2 + theta * c3))
+
+
+def _crossing_times(t_steps, n_saved, s_steps, ds_steps, thresholds):
+    """First time `s(t)` reaches each threshold, on the cubic Hermite interpolant of the steps.
+
+    Returns the (scaled) times and whether each threshold was reached by the last step.
+    Newton's method on the interval's cubic; the last update is written so that its
+    derivative is the implicit-function one, `dt0 = -(ds at fixed t - d threshold) / (ds/dt)`.
+    """
+    valid = jnp.arange(t_steps.shape[0]) < n_saved
+    above = valid[None, :] & (s_steps[None, :] >= thresholds[:, None])
+    reached = jnp.any(above, axis=1)
+    last = n_saved - 1
+    j = jnp.where(reached, jnp.argmax(above, axis=1), last)
+    a, b = jnp.maximum(j - 1, 0), jnp.maximum(j, 1)
+    t_a, t_b = t_steps[a], jnp.where(valid[b], t_steps[b], t_steps[a] + 1.0)
+    h = t_b - t_a
+    s_a, s_b = s_steps[a], s_steps[b]
+    c0, c1, c2, c3 = _cubic(s_a, s_b, h * ds_steps[a], h * ds_steps[b])
+
+    def cubic(theta):
+        return c0 + theta * (c1 + theta * (c2 + theta * c3))
+
+    def slope(theta):
+        return c1 + theta * (2.0 * c2 + 3.0 * theta * c3)
+
+    def safe(x):
+        return jnp.where(jnp.abs(x) > 1e-30, x, 1e-30)
+
+    theta = jax.lax.stop_gradient(jnp.clip((thresholds - s_a) / safe(s_b - s_a), 0.0, 1.0))
+    for _ in range(4):
+        theta = jnp.clip(theta - (cubic(theta) - thresholds) / safe(slope(theta)), 0.0, 1.0)
+        theta = jax.lax.stop_gradient(theta)
+    theta = theta - (cubic(theta) - thresholds) / jax.lax.stop_gradient(safe(slope(theta)))
+    t0 = jnp.where(j == 0, t_steps[0], t_a + theta * h)
+    return t0, reached
+
+
+def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> ImpactSolution:
+    """Solve one impact: pure, differentiable, `jit`- and `vmap`-able.
+
+    **Arguments:**
+
+    - `model`: the [`DroneStrikeModel`][].
+    - `velocity`: impact velocity `v_i` [m/s], a scalar.
+    - `ts`: output times [s], strictly increasing, `ts[0] >= 0`.
+    - `uniform`: promise that `ts` is evenly spaced (as from `linspace`), which makes the
+      output interpolation several times cheaper; [`simulate`][] checks and sets it.
+
+    **Returns:** an [`ImpactSolution`][]. Failures are reported in `result` (and as
+    non-finite values), not raised: use [`simulate`][] for checked results.
+    """
+    dtype = model.projectile.length.dtype
+    velocity = jnp.asarray(velocity, dtype=dtype)
+    ts = jnp.asarray(ts, dtype=dtype)
+    scale, time = model.scales(velocity)
+    x0 = model.initial_state(velocity) / scale
+    t1 = ts[-1] / time
+
+    k = 5 if model.hard else 3
+    n_interp = x0.shape[0] if model.hard else k
+    steps = integrate(model, x0, (velocity, scale, time), t1, n_interp)
+    t_steps, n_saved = steps.ts, steps.count
+    x_steps, dx_steps = steps.xs[:, :n_interp], steps.rates
+    x_end = steps.xs[n_saved - 1] * scale
+
+    n = model.n_components
+    if model.hard:
+        tau_end, V_end = x_end[k : k + n], x_end[k + n :]
+        reached = tau_end > 0
+        t0 = ts[-1] - tau_end
+    else:
+        V_end = x_end[k:]
+        thresholds = model.contact_thresholds() / model.projectile.length
+        t0, reached = _crossing_times(t_steps, n_saved, x_steps[:, 0], dx_steps[:, 0], thresholds)
+        t0 = t0 * time
+
+    tq = ts / time
+    states = _hermite(t_steps, n_saved, x_steps, dx_steps, tq, uniform) * scale[:n_interp]
+    if model.hard:
+        force = jax.vmap(model.force, in_axes=(0, None))(states, velocity)
+        s, v = states[:, 0], states[:, 1] - model.target.normal_factor() * states[:, 3]
+        y = states[:, 2]
+    else:
+        s, v, z = states[:, 0], states[:, 1], states[:, 2]
+        force = jax.vmap(model.soft_force, in_axes=(0, 0, 0, 0, None, None, None))(
+            s, v, z, ts, t0, V_end, velocity
+        )
+        y = jnp.zeros_like(ts)
+    ended = (v <= 0) | (s >= model.projectile.length)
+    crush_end = jnp.where(jnp.any(ended), ts[jnp.argmax(ended)], jnp.nan)
+    i_peak = jnp.argmax(force)
+    return ImpactSolution(
+        ts=ts,
+        force=force,
+        crushed_length=s,
+        relative_velocity=v,
+        target_displacement=y,
+        contact_time=jnp.where(reached, t0, jnp.nan),
+        contact_velocity=jnp.where(reached, V_end, jnp.nan),
+        reached=reached,
+        crush_end_time=crush_end,
+        peak_force=force[i_peak],
+        peak_time=ts[i_peak],
+        impulse=jnp.trapezoid(force, ts),
+        max_deflection=jnp.max(y),
+        restitution=model.projectile.components.restitution(),
+        result=steps.result,
+        num_steps=n_saved - 1,
+    )
+
+
+def is_uniform(ts: np.ndarray) -> bool:
+    """Whether the grid is evenly spaced to rounding."""
+    steps = np.diff(ts)
+    return bool(np.all(np.abs(steps - steps.mean()) <= 1e-9 * steps.mean()))
+
+
+def in_chunks(fn, velocity, chunk: int):
+    """`fn` (vmapped over velocities) applied chunk by chunk, the last chunk padded.
+
+    Every chunk has the same shape, so one compiled program serves any batch size, and
+    memory stays bounded by the chunk.
+    """
+    n = velocity.shape[0]
+    if n <= chunk:
+        return fn(velocity)
+    pad = (-n) % chunk
+    padded = jnp.concatenate([velocity, jnp.full((pad,), velocity[-1])])
+    parts = [fn(padded[i : i + chunk]) for i in range(0, n + pad, chunk)]
+    return jax.tree.map(lambda *xs: jnp.concatenate(xs)[:n], *parts)
+
+
+def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, chunk: int = 1024):
+    """A compiled `velocity -> force` function for repeated solves of one model.
+
+    The model and the grid are compiled in as constants, so XLA folds everything that does
+    not depend on the velocity out of the solver's loop, and a call goes straight to
+    `jax.jit`'s dispatch. Build a new solver for another model (or use [`solve`][], which
+    takes the model as an argument, for gradients and sweeps over model inputs).
+    `velocity` [m/s] is a scalar or an array of shape `(n,)` (`vmap`ped in chunks of
+    `chunk`); the result is the force [N] on `ts`, NaN where a solve failed: use
+    [`simulate`][] for checked results.
+    """
+    ts = jnp.asarray(ts, dtype=model.projectile.length.dtype)
+    if uniform is None:
+        uniform = is_uniform(np.asarray(ts))
+
+    def one(velocity):
+        sol = solve(model, velocity, ts, uniform=uniform)
+        ok = (sol.result._value == 0) & jnp.all(jnp.isfinite(sol.force))
+        return jnp.where(ok, sol.force, jnp.nan)
+
+    single = jit(one)
+    batch = jit(jax.vmap(one))
+
+    def run(velocity):
+        if np.ndim(velocity) == 1:
+            return in_chunks(batch, jnp.asarray(velocity, dtype=ts.dtype), chunk)
+        # One curve: straight to the compiled solve (`solve` casts inside it); a cast out
+        # here would be a dispatch of its own, a fifth of the time of the solve.
+        return single(velocity)
+
+    return run
