@@ -20,7 +20,7 @@ _CANDIDATES = {"xla_cpu_experimental_ynn_fusion_type": ""}
 def compiler_options() -> dict:
     """Options for `jax.jit(..., compiler_options=...)` of a DSM program (empty if unknown).
 
-    Pass them when jitting [`solve`][] yourself; dsm-jax's own programs already use them.
+    Pass them when jitting [`solve`][dsm_jax.solve] yourself; dsm-jax's own programs already use them.
     """
     try:
         jax.jit(lambda x: x + 1.0, compiler_options=_CANDIDATES).lower(0.0).compile()

@@ -148,10 +148,10 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
     - `velocity`: impact velocity `v_i` [m/s], a scalar.
     - `ts`: output times [s], strictly increasing, `ts[0] >= 0`.
     - `uniform`: promise that `ts` is evenly spaced (as from `linspace`), which makes the
-      output interpolation several times cheaper; [`simulate`][] checks and sets it.
+      output interpolation several times cheaper; [`simulate`][dsm_jax.simulate] checks and sets it.
 
     **Returns:** an [`ImpactSolution`][]. Failures are reported in `result` (and as
-    non-finite values), not raised: use [`simulate`][] for checked results.
+    non-finite values), not raised: use [`simulate`][dsm_jax.simulate] for checked results.
     """
     dtype = model.projectile.length.dtype
     velocity = jnp.asarray(velocity, dtype=dtype)
@@ -243,7 +243,7 @@ def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, ch
     takes the model as an argument, for gradients and sweeps over model inputs).
     `velocity` [m/s] is a scalar or an array of shape `(n,)` (`vmap`ped in chunks of
     `chunk`); the result is the force [N] on `ts`, NaN where a solve failed: use
-    [`simulate`][] for checked results.
+    [`simulate`][dsm_jax.simulate] for checked results.
     """
     ts = jnp.asarray(ts, dtype=model.projectile.length.dtype)
     if uniform is None:
