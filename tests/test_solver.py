@@ -71,7 +71,7 @@ def test_step_limit_raises_a_solve_error_naming_the_cases(scenario):
 
 def test_compiler_options_fall_back_when_unknown():
     """An XLA option this jaxlib does not know gives no options, not a compile error."""
-    from dsm_jax import _compile
+    from dsm_jax._solver import compile as _compile
 
     known = _compile._CANDIDATES
     _compile._CANDIDATES = {"xla_cpu_no_such_option": ""}
