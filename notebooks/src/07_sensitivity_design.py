@@ -256,7 +256,7 @@ plt.show()
 # %%
 import jax  # noqa: E402
 
-from dsm_jax import _inputs  # noqa: E402
+from dsm_jax._analysis import inputs as _inputs  # noqa: E402
 
 names = list(bounded)
 resolved = [_inputs.resolve(n, scenario.model) for n in names]
