@@ -4,7 +4,10 @@ An input name is a quantity, optionally with a component in brackets:
 
 - `velocity` (`v_i` [m/s]); `gamma`, `xi` (target inclination [rad]);
 - `m_t` [kg], `k_t` [N/m], `c_t` [N s/m] (deformable target);
-- `k_e` [N/m], `t_f` [s] (every component, or one: `k_e[motor 1]`);
+- `k_e` [N/m], `t_f` [s] (every component, or one: `k_e[motor 1]`); `stiffness` is `k_e`
+  by the name of the input files (`k_el` of an elastic-plastic component);
+- `yield_force` [N], `hardening` [N/m], `unloading_stiffness` [N/m], `hardening_exponent`
+  (elastic-plastic components: all of them, or one); `stack_hardening` (MODEL.md 9.2);
 - `mass[motor 1]` [kg], `position[motor 1]` (window start [m]; the window keeps its length);
 - `x_plas` [m], `burst_scale`, `mass_scale` (multiply `P_c(s)`, `mu(s)`).
 
@@ -23,24 +26,8 @@ import numpy as np
 
 from .._errors import ConfigError
 from .._physics.model import DroneStrikeModel
+from .._quantities import CONTACT_LAW_OF, PER_COMPONENT, QUANTITIES
 
-#: Quantity -> (pint kind, SI unit, column suffix, factor SI -> column unit, rule).
-QUANTITIES = {
-    "velocity": ("velocity", "m/s", "m_s", 1.0, "positive"),
-    "gamma": ("angle", "rad", "deg", 180.0 / np.pi, "gamma"),
-    "xi": ("angle", "rad", "deg", 180.0 / np.pi, "xi"),
-    "m_t": ("mass", "kg", "kg", 1.0, "positive"),
-    "k_t": ("stiffness", "N/m", "N_m", 1.0, "non_negative"),
-    "c_t": ("damping", "N*s/m", "Ns_m", 1.0, "non_negative"),
-    "k_e": ("stiffness", "N/m", "N_m", 1.0, "positive"),
-    "t_f": ("time", "s", "s", 1.0, "positive"),
-    "mass": ("mass", "kg", "kg", 1.0, "positive"),
-    "position": ("length", "m", "m", 1.0, "position"),
-    "x_plas": ("length", "m", "m", 1.0, "non_negative"),
-    "burst_scale": ("dimensionless", "1", "", 1.0, "non_negative"),
-    "mass_scale": ("dimensionless", "1", "", 1.0, "positive"),
-}
-_PER_COMPONENT = ("k_e", "t_f", "mass", "position")
 _NEED_COMPONENT = ("mass", "position")
 _TARGET = ("m_t", "k_t", "c_t")
 _NAME = re.compile(r"^\s*([a-z_]+)\s*(?:\[\s*(.+?)\s*\])?\s*$")
@@ -96,17 +83,28 @@ def resolve(name: str, model: DroneStrikeModel, field: str = "input") -> Input:
         )
     names = model.projectile.components.names
     if component is not None:
-        if quantity not in _PER_COMPONENT:
+        if quantity not in PER_COMPONENT:
             raise ConfigError(f"{field} = {name!r}: {quantity} does not belong to a component")
         if component not in names:
             raise ConfigError(f"{field} = {name!r}: no component {component!r} (components: {list(names)})")
-        return Input(name, quantity, component, names.index(component))
+        index = names.index(component)
+        law = model.projectile.components.contact[index]
+        if quantity in CONTACT_LAW_OF and law != CONTACT_LAW_OF[quantity]:
+            raise ConfigError(
+                f"{field} = {name!r}: component {component!r} has contact = {law!r}; "
+                f"{quantity} belongs to the {CONTACT_LAW_OF[quantity]!r} law"
+            )
+        return Input(name, quantity, component, index)
     if quantity in _NEED_COMPONENT:
         raise ConfigError(
             f"{field} = {name!r}: name the component, e.g. '{quantity}[{names[0] if names else 'motor 1'}]'"
         )
-    if quantity in ("k_e", "t_f") and not names:
+    if quantity in ("k_e", "stiffness", "t_f") and not names:
         raise ConfigError(f"{field} = {name!r}: the model has no components")
+    if quantity in CONTACT_LAW_OF and CONTACT_LAW_OF[quantity] not in model.projectile.components.contact:
+        raise ConfigError(f"{field} = {name!r}: no component has contact = {CONTACT_LAW_OF[quantity]!r}")
+    if quantity == "stack_hardening" and model.stacking != "geometric":
+        raise ConfigError(f"{field} = {name!r}: needs model.stacking = 'geometric'")
     if quantity in _TARGET and not model.hard:
         raise ConfigError(f"{field} = {name!r}: the target is rigid; {quantity} needs a deformable target")
     return Input(name, quantity)
@@ -122,7 +120,13 @@ def _where(inp: Input):
         "k_t": lambda m: m.target.stiffness,
         "c_t": lambda m: m.target.damping,
         "k_e": lambda m: m.projectile.components.stiffness,
+        "stiffness": lambda m: m.projectile.components.stiffness,
         "t_f": lambda m: m.projectile.components.duration,
+        "yield_force": lambda m: m.projectile.components.yield_force,
+        "hardening": lambda m: m.projectile.components.hardening,
+        "unloading_stiffness": lambda m: m.projectile.components.unloading,
+        "hardening_exponent": lambda m: m.projectile.components.exponent,
+        "stack_hardening": lambda m: m.stack_hardening,
         "mass": lambda m: m.projectile.components.mass,
         "x_plas": lambda m: m.x_plas,
         "burst_scale": lambda m: m.projectile.structure.burst_scale,
@@ -138,6 +142,7 @@ def nominal(model: DroneStrikeModel, velocity: float, inp: Input) -> float:
         return float(model.projectile.components.start[inp.index])
     value = np.asarray(_where(inp)(model))
     if value.ndim and inp.index is None:
+        value = value[_law_mask(model, inp)]
         if not np.allclose(value, value[0]):
             raise ConfigError(
                 f"input = {inp.name!r}: the components have different values {value.tolist()}; "
@@ -165,12 +170,21 @@ def apply(model: DroneStrikeModel, velocity, inputs, values):
             where = _where(inp)
             old = where(model)
             x = jnp.asarray(x, dtype=old.dtype)
-            if old.ndim:
-                new = jnp.broadcast_to(x, old.shape) if inp.index is None else old.at[inp.index].set(x)
+            if old.ndim and inp.index is None:
+                new = jnp.where(jnp.asarray(_law_mask(model, inp)), x, old)
+            elif old.ndim:
+                new = old.at[inp.index].set(x)
             else:
                 new = x
             model = eqx.tree_at(where, model, new)
     return model, velocity
+
+
+def _law_mask(model: DroneStrikeModel, inp: Input) -> np.ndarray:
+    """Components an input without a component name sets: those whose law has the quantity."""
+    contact = model.projectile.components.contact
+    law = CONTACT_LAW_OF.get(inp.quantity)
+    return np.asarray([law is None or c == law for c in contact], dtype=bool)
 
 
 def check_values(inp: Input, values, model: DroneStrikeModel, field: str | None = None) -> None:
@@ -188,6 +202,9 @@ def check_values(inp: Input, values, model: DroneStrikeModel, field: str | None 
     elif rule == "gamma":
         bad |= ~((arr > 0) & (arr <= np.pi))
         text = "must lie in (0, 180] deg"
+    elif rule == "exponent":
+        bad |= ~((arr >= 0.1) & (arr <= 10.0))
+        text = "must lie in [0.1, 10]"
     elif rule == "xi":
         bad |= ~(np.abs(arr) < np.pi / 2)
         text = "must lie in (-90, 90) deg"

@@ -20,7 +20,7 @@ from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
 from .._physics.classify import koechlin_potapov
 from .._solver.compile import filter_jit
 from .._solver.simulate import Scenario, _check_times, estimate_duration, time_grid
-from .._solver.solve import is_uniform, solve
+from .._solver.solve import is_uniform, solve, still_running
 from .._solver.summary import summarize
 from . import inputs as _inputs
 
@@ -73,8 +73,7 @@ def _one_case(model, inputs, x, ts, threshold, uniform: bool, curves: bool):
     model, velocity = _inputs.apply(model, x[-1], inputs, x[:-1])
     sol = solve(model, velocity, ts, uniform=uniform)
     out = summarize(model, sol, threshold)
-    ends = sol.contact_time + model.projectile.components.duration
-    out["_running"] = jnp.isnan(sol.crush_end_time) | jnp.any(jnp.nan_to_num(ends, nan=-jnp.inf) > ts[-1])
+    out["_running"] = still_running(model, sol)
     out["_result"] = sol.result._value
     out["_finite"] = jnp.all(jnp.isfinite(sol.force))
     if curves:

@@ -11,22 +11,18 @@ import math
 from pathlib import Path
 
 from .._errors import ConfigError
+from .._quantities import CALIBRATED, PER_COMPONENT, QUANTITIES
 from .toml import check_keys, read_toml
 from .units import to_si
 
 #: Free parameters: kind of quantity, SI unit, whether a log transform suits it.
+#: Parameter -> (pint kind, SI unit, log scale by default), from the one registry.
 PARAMETERS = {
-    "k_e": ("stiffness", "N/m", True),
-    "t_f": ("time", "s", True),
-    "x_plas": ("length", "m", False),
-    "burst_scale": ("dimensionless", "1", True),
-    "mass_scale": ("dimensionless", "1", True),
-    "k_t": ("stiffness", "N/m", True),
-    "c_t": ("damping", "N*s/m", False),
-    "m_t": ("mass", "kg", True),
+    **{name: (QUANTITIES[name][0], QUANTITIES[name][1], log) for name, log in CALIBRATED.items()},
     "time_shift": ("time", "s", False),
 }
 _TARGET_PARAMETERS = ("k_t", "c_t", "m_t")
+_COMPONENT_PARAMETERS = tuple(n for n in PER_COMPONENT if n in PARAMETERS)
 _FILTERS_HELP = "'none', 'cfc60', 'cfc180', 'cfc600', 'cfc1000', 'cfc<N>' or 'butterworth:<Hz>'"
 
 
@@ -210,8 +206,10 @@ def _parameter(name, raw, where, n_curves) -> ParameterSpec:
         raise ConfigError(f"{where}.scale = 'log': needs a lower bound > 0 (got {bounds[0]!r})")
     component = raw.get("component")
     per_component = raw.get("per_component", False)
-    if (component is not None or per_component) and name not in ("k_e", "t_f"):
-        raise ConfigError(f"{where}: component/per_component only apply to k_e and t_f")
+    if (component is not None or per_component) and name not in PER_COMPONENT:
+        raise ConfigError(
+            f"{where}: component/per_component only apply to {', '.join(_COMPONENT_PARAMETERS)}"
+        )
     if component is not None and per_component:
         raise ConfigError(f"{where}: give either component or per_component")
     curve = raw.get("curve")
@@ -232,8 +230,8 @@ def _fixed_parameter(name, raw, where, kind) -> ParameterSpec:
     if value < 0:
         raise ConfigError(f"{where}.value = {raw['value']!r}: must be >= 0 (a {kind} cannot be negative)")
     component = raw.get("component")
-    if component is not None and name not in ("k_e", "t_f"):
-        raise ConfigError(f"{where}: component only applies to k_e and t_f")
+    if component is not None and name not in PER_COMPONENT:
+        raise ConfigError(f"{where}: component only applies to {', '.join(_COMPONENT_PARAMETERS)}")
     return ParameterSpec(name, value, value, value, False, component, fixed=True)
 
 

@@ -12,7 +12,7 @@ from importlib import resources
 from .._errors import ConfigError
 from .._physics.classify import ClassificationInputs
 from .._physics.model import DroneStrikeModel
-from .._physics.projectile import PHI_BURST, Component, Distribution, Segment, make_projectile
+from .._physics.projectile import CONTACT_LAWS, PHI_BURST, Component, Distribution, Segment, make_projectile
 from .._physics.target import DeformableTarget, RigidTarget
 from .._solver.simulate import Scenario
 from .toml import check_keys, read_toml
@@ -31,6 +31,11 @@ _SCHEMA = {
         "contact_duration",
         "stacks_on",
         "plastic_offset",
+        "contact",
+        "yield_force",
+        "hardening",
+        "unloading_stiffness",
+        "hardening_exponent",
     },
     "distribution": {
         "s",
@@ -42,6 +47,9 @@ _SCHEMA = {
     },
     "model": {
         "x_plas",
+        "stacking",
+        "stack_hardening",
+        "adjoint",
         "relative_velocity",
         "target_load",
         "smoothing",
@@ -146,15 +154,21 @@ def _component(raw: dict, where: str) -> Component:
     name = _string(raw, "name", where)
     if name is None:
         raise ConfigError(f"{where}.name: missing (required)")
+    law = _string(raw, "contact", where, default="half-sine", choices=CONTACT_LAWS)
     return Component(
         name=name,
         start=_q(raw, "start", where, "length", required=True),
         end=_q(raw, "end", where, "length", required=True),
         mass=_q(raw, "mass", where, "mass", required=True),
         stiffness=_q(raw, "stiffness", where, "stiffness", required=True),
-        contact_duration=_q(raw, "contact_duration", where, "time", required=True),
+        contact_duration=_q(raw, "contact_duration", where, "time", required=law == "half-sine"),
         stacks_on=_string(raw, "stacks_on", where),
         plastic_offset=_q(raw, "plastic_offset", where, "length"),
+        contact=law,
+        yield_force=_q(raw, "yield_force", where, "force"),
+        hardening=_q(raw, "hardening", where, "stiffness"),
+        unloading_stiffness=_q(raw, "unloading_stiffness", where, "stiffness"),
+        hardening_exponent=_q(raw, "hardening_exponent", where, "dimensionless"),
     )
 
 
@@ -190,10 +204,14 @@ def _model_options(raw: dict) -> dict:
     where = "model"
     check_keys(raw, _SCHEMA["model"], where)
     options = {}
-    for key, kind in (("x_plas", "length"), ("smoothing", "dimensionless")):
+    for key, kind in (
+        ("x_plas", "length"),
+        ("smoothing", "dimensionless"),
+        ("stack_hardening", "dimensionless"),
+    ):
         if key in raw:
             options[key] = to_si(f"{where}.{key}", raw[key], kind)
-    for key in ("relative_velocity", "target_load", "adjoint"):
+    for key in ("relative_velocity", "target_load", "adjoint", "stacking"):
         if key in raw:
             options[key] = _string(raw, key, where)
     for key in ("rtol", "atol", "pcoeff", "icoeff", "contact_weight"):

@@ -5,8 +5,12 @@ Symbols (MODEL.md sections 1-2): crushed length `s` [m], relative velocity `v = 
 length `mu(s)` [kg/m]; for a deformable target the rear part's absolute velocity `u`,
 target displacement `y` and velocity `w`. Per component `i`: `V_i`, the relative velocity
 frozen at contact [m/s], and (hard impact) `tau_i`, the time since contact [s]. In a soft
-impact the pulses do not act on the motion, so the contact times are found afterwards, where
-`s(t)` crosses each component's start (see `_simulate.py`), and need no state.
+impact the half-sine pulses do not act on the motion, so the contact times are found
+afterwards, where `s(t)` crosses each component's start (see `_solver/solve.py`), and need
+no state. An elastic-plastic component (MODEL.md 9, `contact.py`) is a body of its own: its
+overlap `p_i` [m] with the surface it meets (negative: the gap before contact), its velocity
+`r_i` [m/s] relative to the target surface and its recovered overlap `d_i = h_i - p_i` [m]
+(`h_i` the largest overlap so far) are states.
 
 The ODE is integrated in scaled variables (lengths by `L`, velocities by `v_i`, times by
 `L / v_i`) so that one tolerance fits every state and float32 stays usable.
@@ -14,9 +18,11 @@ The ODE is integrated in scaled variables (lengths by `L`, velocities by `v_i`, 
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 
 from .. import _check
 from .._errors import ConfigError
+from . import contact
 from .projectile import Projectile
 from .smooth import smooth_step
 from .target import AbstractTarget, DeformableTarget
@@ -27,6 +33,7 @@ MASS_FLOOR = 1e-6
 RELATIVE_VELOCITY = ("variable", "constant")
 TARGET_LOAD = ("full", "aim_only")
 ADJOINTS = ("reverse", "checkpoint", "forward")
+STACKING = ("offset", "geometric")
 
 
 class DroneStrikeModel(eqx.Module):
@@ -36,7 +43,13 @@ class DroneStrikeModel(eqx.Module):
 
     - `projectile`: the drone for one flight orientation.
     - `target`: a [`RigidTarget`][] (soft impact) or [`DeformableTarget`][] (hard impact).
-    - `x_plas`: plastic offset [m] of components that stack on a flattened one.
+    - `x_plas`: plastic offset [m] of components that stack on a flattened one
+      (`stacking = "offset"`).
+    - `stacking`: `"offset"` (the paper: a component that `stacks_on` another hits the
+      target `x_plas` earlier) or `"geometric"` (MODEL.md 9.2: it meets the other's rear
+      face, both elastic-plastic free bodies; no `x_plas`).
+    - `stack_hardening`: factor on the hardening of the component-on-component law
+      (`"geometric"`).
     - `smoothing`: width of the smoothed switches relative to `L` (positions),
       `v_i` (velocities) and `L / v_i` (times); 0 gives the sharp model.
     - `relative_velocity`: `"variable"` (the validated model) or `"constant"`
@@ -62,6 +75,8 @@ class DroneStrikeModel(eqx.Module):
     projectile: Projectile
     target: AbstractTarget
     x_plas: jnp.ndarray = eqx.field(converter=jnp.asarray, default=0.0)
+    stack_hardening: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1.0)
+    stacking: str = eqx.field(static=True, default="offset")
     smoothing: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1e-3)
     relative_velocity: str = eqx.field(static=True, default="variable")
     target_load: str = eqx.field(static=True, default="full")
@@ -86,6 +101,8 @@ class DroneStrikeModel(eqx.Module):
                 "target (MODEL.md section 2.3); use 'variable' with a deformable target"
             )
         _check.non_negative("model.x_plas", self.x_plas)
+        _check.positive("model.stack_hardening", self.stack_hardening)
+        self._check_stacking()
         _check.in_range("model.smoothing", self.smoothing, 0.0, 0.1, "must lie in [0, 0.1]")
         _check.require(self.rtol > 0, "model.rtol", self.rtol, "must be > 0")
         _check.require(self.atol > 0, "model.atol", self.atol, "must be > 0")
@@ -95,6 +112,45 @@ class DroneStrikeModel(eqx.Module):
         _check.require(self.max_steps >= 16, "model.max_steps", self.max_steps, "must be >= 16")
         if self.adjoint not in ADJOINTS:
             raise ConfigError(f"model.adjoint = {self.adjoint!r}: must be one of {ADJOINTS}")
+
+    def _check_stacking(self):
+        if self.stacking not in STACKING:
+            raise ConfigError(f"model.stacking = {self.stacking!r}: must be one of {STACKING}")
+        if self.stacking != "geometric":
+            return
+        comp = self.projectile.components
+        if any(comp.override):
+            name = comp.names[comp.override.index(True)]
+            raise ConfigError(
+                f"component {name!r}: plastic_offset is not used with model.stacking = 'geometric' "
+                "(the stacked component meets the other's rear face); drop it"
+            )
+        x_plas = _check.concrete(self.x_plas)
+        if x_plas is not None:
+            _check.require(
+                bool(np.all(x_plas == 0.0)),
+                "model.x_plas",
+                x_plas,
+                "is not used with model.stacking = 'geometric'; drop it",
+            )
+        for j, i in enumerate(comp.base):
+            if i < 0:
+                continue
+            for k in (i, j):
+                if comp.contact[k] != "elastic-plastic":
+                    raise ConfigError(
+                        f"component {comp.names[k]!r}: contact = {comp.contact[k]!r}; geometric "
+                        f"stacking ({comp.names[j]!r} on {comp.names[i]!r}) needs both elastic-plastic"
+                    )
+            start, end = _check.concrete(comp.start[j]), _check.concrete(comp.end[i])
+            length = _check.concrete(self.projectile.length)
+            if start is not None and end is not None and length is not None:
+                _check.require(
+                    bool(start >= end - 1e-9 * length),
+                    f"component {comp.names[j]!r}.start",
+                    start,
+                    f"must be >= the end of {comp.names[i]!r} ({float(end):.6g} m) to stack on it",
+                )
 
     @property
     def hard(self) -> bool:
@@ -106,36 +162,66 @@ class DroneStrikeModel(eqx.Module):
         return self.projectile.components.count
 
     # --- state layout -------------------------------------------------------------------
-    # soft: [s, v, z, V_1..n]; hard: [s, u, y, w, z, tau_1..n, V_1..n].
-    # z is the time spent since the crush ended; it latches the end (no rebound).
+    # soft: [s, v, z, p, r, d, V_1..n]; hard: [s, u, y, w, z, p, r, d, tau_1..n, V_1..n].
+    # z is the time spent since the crush ended; it latches the end (no rebound). p, r, d
+    # hold one entry per elastic-plastic component (none without them).
 
     @property
     def _n_motion(self) -> int:
         return 5 if self.hard else 3
 
+    @property
+    def n_bodies(self) -> int:
+        """Number of elastic-plastic components (each a body with states `p, r, d`)."""
+        return len(self.projectile.components.elastic_plastic)
+
+    @property
+    def n_interpolated(self) -> int:
+        """Leading state entries the output interpolates (soft impact: motion and bodies)."""
+        return self._n_motion + 3 * self.n_bodies
+
     def scales(self, velocity):
         """Scale of each state entry and the time scale `L / v_i` [s]."""
         length = self.projectile.length
         time = length / velocity
-        n = self.n_components
+        n, b = self.n_components, self.n_bodies
         motion = [length, velocity, length, velocity, time] if self.hard else [length, velocity, time]
+        bodies = [jnp.full((b,), 1.0) * length, jnp.full((b,), 1.0) * velocity, jnp.full((b,), 1.0) * length]
         clocks = [jnp.full((n,), time)] if self.hard else []
-        scale = jnp.concatenate([jnp.stack(motion), *clocks, jnp.full((n,), 1.0) * velocity])
+        scale = jnp.concatenate([jnp.stack(motion), *bodies, *clocks, jnp.full((n,), 1.0) * velocity])
         return scale, time
 
     def error_weights(self):
         """Weight of each (scaled) state entry in the step-size controller's error norm."""
         n = self.n_components
         n_contact = 2 * n if self.hard else n
-        return jnp.concatenate([jnp.ones(self._n_motion), jnp.full((n_contact,), self.contact_weight)])
+        return jnp.concatenate(
+            [jnp.ones(self._n_motion + 3 * self.n_bodies), jnp.full((n_contact,), self.contact_weight)]
+        )
 
     def initial_state(self, velocity):
         """The physical state at first contact, `t = 0`."""
-        n = self.n_components
+        n, b = self.n_components, self.n_bodies
         zero = jnp.zeros_like(velocity)
         motion = [zero, velocity, zero, zero, zero] if self.hard else [zero, velocity, zero]
+        bodies = [self._initial_overlap(), jnp.full((b,), 1.0) * velocity, jnp.zeros((b,), velocity.dtype)]
         clocks = [jnp.zeros((n,), velocity.dtype)] if self.hard else []
-        return jnp.concatenate([jnp.stack(motion), *clocks, jnp.full((n,), 1.0) * velocity])
+        return jnp.concatenate([jnp.stack(motion), *bodies, *clocks, jnp.full((n,), 1.0) * velocity])
+
+    def _initial_overlap(self):
+        """Overlap `p_i(0)` [m] of each body: minus its gap to the surface it meets."""
+        comp = self.projectile.components
+        idx = jnp.asarray(comp.elastic_plastic, dtype=int)
+        gap = jnp.maximum(self.contact_thresholds(), 0.0)
+        for j, i in self._stacked():
+            gap = gap.at[j].set(comp.start[j] - comp.end[i])
+        return -gap[idx]
+
+    def _stacked(self) -> tuple[tuple[int, int], ...]:
+        """`(j, i)` component index pairs of geometric stacking (`j` meets `i`'s rear face)."""
+        if self.stacking != "geometric":
+            return ()
+        return tuple((j, i) for j, i in enumerate(self.projectile.components.base) if i >= 0)
 
     # --- physics ------------------------------------------------------------------------
 
@@ -144,9 +230,63 @@ class DroneStrikeModel(eqx.Module):
         comp = self.projectile.components
         return comp.start - comp.offsets(self.x_plas)
 
-    def _contact(self, s, velocity):
-        """Smoothed indicator that the crush front has reached each component."""
-        return smooth_step(s - self.contact_thresholds(), self.smoothing * self.projectile.length)
+    def _contact(self, s, velocity, p=None, d=None):
+        """Smoothed indicator that each component has been hit (half-sine: the crush front
+        reached it; elastic-plastic: its largest overlap `h = p + d` is positive)."""
+        width = self.smoothing * self.projectile.length
+        hit = smooth_step(s - self.contact_thresholds(), width)
+        if self.n_bodies:
+            idx = jnp.asarray(self.projectile.components.elastic_plastic, dtype=int)
+            hit = hit.at[idx].set(smooth_step(p + d, width))
+        return hit
+
+    def body_laws(self):
+        """`(k_el, F_y, k_p, k_u, n)` of the law each body's front meets, arrays `(n_bodies,)`.
+
+        A body stacked geometrically meets a copy of its own law in series (MODEL.md 9.2):
+        half the stiffnesses and hardening, the same yield force, the hardening times
+        `stack_hardening`.
+        """
+        comp = self.projectile.components
+        idx = jnp.asarray(comp.elastic_plastic, dtype=int)
+        series = jnp.zeros(comp.count, dtype=bool)
+        for j, _ in self._stacked():
+            series = series.at[j].set(True)
+        factor = jnp.where(series, 0.5, 1.0)
+        hardening = comp.hardening * jnp.where(series, 0.5 * self.stack_hardening, 1.0)
+        laws = (comp.stiffness * factor, comp.yield_force, hardening, comp.unloading * factor, comp.exponent)
+        return tuple(x[idx] for x in laws)
+
+    def body_forces(self, p, d):
+        """Contact force [N] at each body's front, from its overlap `p` and recovered overlap `d`."""
+        k, f_y, k_p, k_u, n = self.body_laws()
+        return contact.force(p, p + d, k, f_y, k_p, k_u, n)
+
+    def _wall_bodies(self):
+        """Mask over bodies: those whose front meets the target surface (not another body)."""
+        stacked = {j for j, _ in self._stacked()}
+        return jnp.asarray([i not in stacked for i in self.projectile.components.elastic_plastic], dtype=bool)
+
+    def _body_rates(self, p, r, d, F, hit_b, dv, frame):
+        """`dp, dr, dd` of the bodies: each rides with the rear part until hit, then moves under
+        the force at its front less the forces of bodies stacked on it (`frame`: the target
+        surface's acceleration term, 0 on a rigid target)."""
+        comp = self.projectile.components
+        pos = {c: k for k, c in enumerate(comp.elastic_plastic)}
+        base_r = jnp.zeros_like(r)
+        behind = jnp.zeros_like(F)
+        for j, i in self._stacked():
+            base_r = base_r.at[pos[j]].set(r[pos[i]])
+            behind = behind.at[pos[i]].add(F[pos[j]])
+        mass = comp.mass[jnp.asarray(comp.elastic_plastic, dtype=int)]
+        dp = r - base_r
+        dr = (1.0 - hit_b) * dv + hit_b * ((behind - F) / mass - frame)
+        width = self.smoothing * self.projectile.length
+        # d follows the unloading (dp < 0) and returns to 0 on re-loading; it stays 0 while
+        # the body is loaded on its envelope (d = 0, dp > 0).
+        loaded = 1.0 - smooth_step(d - 0.5 * width, width)
+        dd = -dp + jnp.maximum(dp, 0.0) * loaded
+        return dp, dr, dd
 
     def _rigid_mass(self, s, hit):
         """`m(s) = integral_s^L mu + sum of components not yet hit`, floored [kg]."""
@@ -177,17 +317,19 @@ class DroneStrikeModel(eqx.Module):
         return V * jnp.sqrt(comp.stiffness * comp.mass) * jnp.sin(jnp.pi * phase)
 
     def _unpack(self, state):
-        n = self.n_components
+        n, b = self.n_components, self.n_bodies
         k = self._n_motion
+        p, r, d = state[k : k + b], state[k + b : k + 2 * b], state[k + 2 * b : k + 3 * b]
+        rest = state[k + 3 * b :]
         if self.hard:
-            tau, V = state[k : k + n], state[k + n :]
+            tau, V = rest[:n], rest[n:]
             s, u, y, w, z = state[0], state[1], state[2], state[3], state[4]
             v = u - self.target.normal_factor() * w
         else:
             s, v, z = state[0], state[1], state[2]
             y = w = tau = None
-            V = state[k:]
-        return s, v, z, y, w, tau, V
+            V = rest
+        return s, v, z, y, w, tau, V, (p, r, d)
 
     def _aim(self, s, v, z, velocity):
         """Latched crush indicator pieces and the AIM load `P_c + mu v^2` while crushing [N]."""
@@ -197,29 +339,43 @@ class DroneStrikeModel(eqx.Module):
         aim = raw * alive * (burst + st.mass_per_length(s) * v**2)
         return raw, alive, burst, aim
 
+    def _wall_load(self, pulses, p, d):
+        """Axial load of the components on the target surface [N]: the half-sine pulses and the
+        elastic-plastic bodies whose front meets it."""
+        load = jnp.sum(jnp.where(self.projectile.components.half_sine, pulses, 0.0))
+        if self.n_bodies:
+            load = load + jnp.sum(jnp.where(self._wall_bodies(), self.body_forces(p, d), 0.0))
+        return load
+
     def rates(self, state, velocity):
-        """Time derivatives of the physical state (Eqs. 11, 13 with smoothed switches)."""
-        s, v, z, y, w, tau, V = self._unpack(state)
-        hit = self._contact(s, velocity)
+        """Time derivatives of the physical state (Eqs. 11, 13, MODEL.md 9, smoothed switches)."""
+        s, v, z, y, w, tau, V, (p, r, d) = self._unpack(state)
+        hit = self._contact(s, velocity, p, d)
         raw, alive = self._crushing(s, v, z, velocity)
         burst = self.projectile.structure.burst_load(s)
         if self.relative_velocity == "variable":
             decel = -burst * raw * alive / self._rigid_mass(s, hit)
         else:
             decel = jnp.zeros_like(s)
+        hit_b = hit[jnp.asarray(self.projectile.components.elastic_plastic, dtype=int)]
         if self.hard:
             tgt = self.target
             f = tgt.normal_factor()
             aim = raw * alive * (burst + self.projectile.structure.mass_per_length(s) * v**2)
-            load = aim + jnp.sum(self.pulses(tau, V)) if self.target_load == "full" else aim
+            load = aim + self._wall_load(self.pulses(tau, V), p, d) if self.target_load == "full" else aim
             dw = (f * load - tgt.damping * w - tgt.stiffness * y) / tgt.mass
             dv = decel - f * dw
             motion = [v * alive, decel, w, dw, 1.0 - raw]
+            frame = f * dw
         else:
             dv = decel
             motion = [v * alive, decel, 1.0 - raw]
+            frame = 0.0
+        bodies = []
+        if self.n_bodies:
+            bodies = list(self._body_rates(p, r, d, self.body_forces(p, d), hit_b, dv, frame))
         clocks = [hit] if self.hard else []
-        return jnp.concatenate([jnp.stack(motion), *clocks, (1.0 - hit) * dv])
+        return jnp.concatenate([jnp.stack(motion), *bodies, *clocks, (1.0 - hit) * dv])
 
     def scaled_vector_field(self, t, x, args):
         """The vector field in scaled variables (for diffrax); `args = (v_i, *self.scales(v_i))`."""
@@ -227,17 +383,19 @@ class DroneStrikeModel(eqx.Module):
         return self.rates(x * scale, velocity) * time / scale
 
     def force(self, state, velocity):
-        """Normal contact force `P = f (P_c + mu v^2 + sum P_FM,i)` [N] at a hard-impact state."""
-        s, v, z, _, _, tau, V = self._unpack(state)
+        """Normal contact force `P = f (P_c + mu v^2 + sum of component loads)` [N] at a
+        hard-impact state."""
+        s, v, z, _, _, tau, V, (p, _, d) = self._unpack(state)
         aim = self._aim(s, v, z, velocity)[3]
-        return self.target.normal_factor() * (aim + jnp.sum(self.pulses(tau, V)))
+        return self.target.normal_factor() * (aim + self._wall_load(self.pulses(tau, V), p, d))
 
-    def soft_force(self, s, v, z, t, t0, V, velocity):
-        """Soft-impact force from `(s, v, z)` and closed-form pulses of contact times `t0`.
+    def soft_force(self, s, v, z, p, d, t, t0, V, velocity):
+        """Soft-impact force from `(s, v, z)`, the bodies' `p, d` and closed-form pulses of
+        contact times `t0`.
 
-        In a soft impact the pulses do not act on the motion; each is a function of its
-        contact time `t0_i` and velocity `V_i` only (MODEL.md section 8).
+        In a soft impact the half-sine pulses do not act on the motion; each is a function of
+        its contact time `t0_i` and velocity `V_i` only (MODEL.md section 8).
         """
         aim = self._aim(s, v, z, velocity)[3]
         tau = jnp.maximum(t - t0, 0.0)
-        return self.target.normal_factor() * (aim + jnp.sum(self.pulses(tau, V)))
+        return self.target.normal_factor() * (aim + self._wall_load(self.pulses(tau, V), p, d))

@@ -7,6 +7,7 @@ components (motors, camera) sit in axial windows `[a_i, b_i]` and hit the target
 spring-mass systems (MODEL.md section 1).
 """
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from .. import _check
 from .._errors import ConfigError
+from . import contact
 
 #: Buckling/folding reduction of the burst load, `P_c = phi * sigma_y * A` (MODEL.md section 1).
 PHI_BURST = 0.25
@@ -59,10 +61,16 @@ class Distribution:
 class Component:
     """A non-fragmenting component (motor, camera) in the window `[start, end]` [m].
 
-    - `mass`: `m_i` [kg]; `stiffness`: substitute stiffness `k_e,i` [N/m];
-      `contact_duration`: `t_f,i` [s].
-    - `stacks_on`: name of the component this one lands on once that is flattened; only
-      such components get the plastic offset `x_plas`.
+    - `mass`: `m_i` [kg].
+    - `contact`: its contact law. `"half-sine"` (the paper, Eq. 12): `stiffness` is the
+      substitute stiffness `k_e,i` [N/m] and `contact_duration` the pulse length `t_f,i` [s].
+      `"elastic-plastic"` (MODEL.md 9.1): `stiffness` is the elastic stiffness `k_el` [N/m],
+      `yield_force` `F_y` [N], `hardening` `k_p` [N/m] (0: perfectly plastic),
+      `unloading_stiffness` `k_u` [N/m] (`None`: `k_el`), `hardening_exponent` `n`
+      (`None`: 1); no `contact_duration`.
+    - `stacks_on`: name of the component this one lands on once that is flattened. With
+      the model's `stacking = "offset"` such components get the plastic offset `x_plas`;
+      with `"geometric"` this one meets the other's rear face (MODEL.md 9.2).
     - `plastic_offset`: per-component override of that offset [m] (`None`: use `x_plas`).
     """
 
@@ -71,9 +79,14 @@ class Component:
     end: float
     mass: float
     stiffness: float
-    contact_duration: float
+    contact_duration: float | None = None
     stacks_on: str | None = None
     plastic_offset: float | None = None
+    contact: str = "half-sine"
+    yield_force: float | None = None
+    hardening: float | None = None
+    unloading_stiffness: float | None = None
+    hardening_exponent: float | None = None
 
 
 class FragmentingStructure(eqx.Module):
@@ -129,8 +142,12 @@ class FragmentingStructure(eqx.Module):
 class Components(eqx.Module):
     """The non-fragmenting components as arrays of shape `(n,)`, ordered by `start`.
 
-    `stacks` marks components that land on a flattened one (they get `x_plas`);
-    `override` marks those whose `plastic_offset` replaces `x_plas`.
+    `duration` is `t_f` of a half-sine component and the elastic half-period
+    `pi sqrt(m / k_el)` of an elastic-plastic one (the shortest its pulse can be). The
+    elastic-plastic parameters (`yield_force`, `hardening`, `unloading`, `exponent`) hold
+    neutral values for half-sine components, which do not use them. `stacks` marks components
+    that land on a flattened one; `override` marks those whose `plastic_offset` replaces
+    `x_plas`; `base` is the index of the component each one `stacks_on` (-1: none).
     """
 
     start: jnp.ndarray
@@ -139,13 +156,32 @@ class Components(eqx.Module):
     stiffness: jnp.ndarray
     duration: jnp.ndarray
     plastic_offset: jnp.ndarray
+    yield_force: jnp.ndarray
+    hardening: jnp.ndarray
+    unloading: jnp.ndarray
+    exponent: jnp.ndarray
     names: tuple[str, ...] = eqx.field(static=True)
     stacks_on: tuple[str | None, ...] = eqx.field(static=True)
     override: tuple[bool, ...] = eqx.field(static=True)
+    contact: tuple[str, ...] = eqx.field(static=True, default=())
 
     @property
     def count(self) -> int:
         return len(self.names)
+
+    @property
+    def base(self) -> tuple[int, ...]:
+        return tuple(-1 if s is None else self.names.index(s) for s in self.stacks_on)
+
+    @property
+    def elastic_plastic(self) -> tuple[int, ...]:
+        """Indices of the components with the elastic-plastic contact law."""
+        return tuple(i for i, c in enumerate(self.contact) if c == "elastic-plastic")
+
+    @property
+    def half_sine(self) -> jnp.ndarray:
+        """Boolean mask of the half-sine components."""
+        return jnp.asarray([c == "half-sine" for c in self.contact], dtype=bool).reshape(self.count)
 
     def offsets(self, x_plas):
         """Plastic offset `dplas_i` [m] of each component."""
@@ -154,8 +190,19 @@ class Components(eqx.Module):
         return jnp.where(jnp.asarray(self.override, dtype=bool), self.plastic_offset, default)
 
     def restitution(self):
-        """Implied coefficient of restitution `e = 2 t_f sqrt(k_e/m)/pi - 1` of each pulse."""
+        """Implied coefficient of restitution `e = 2 t_f sqrt(k_e/m)/pi - 1` of each half-sine pulse."""
         return 2.0 * self.duration * jnp.sqrt(self.stiffness / self.mass) / jnp.pi - 1.0
+
+    def pulse_length(self, velocity):
+        """Length of each pulse [s] at contact velocity `velocity` [m/s] on a rigid target.
+
+        `t_f` for a half-sine; for an elastic-plastic component the closed form of MODEL.md
+        9.1 (for `n != 1`, that of the linear hardening `k_p`: an estimate).
+        """
+        phases = contact.pulse_phases(
+            velocity, self.mass, self.stiffness, self.yield_force, self.hardening, self.unloading
+        )
+        return jnp.where(self.half_sine, self.duration, phases[2])
 
 
 class Projectile(eqx.Module):
@@ -234,13 +281,61 @@ def _pieces(length, segments: Sequence[Segment], distribution: Distribution | No
     return arr
 
 
+CONTACT_LAWS = ("half-sine", "elastic-plastic")
+_PLASTIC_KEYS = ("yield_force", "hardening", "unloading_stiffness", "hardening_exponent")
+
+
+def _contact_law(c: Component, f: str) -> None:
+    """Check the contact-law keys of one component (`f` names it in messages)."""
+    if c.contact not in CONTACT_LAWS:
+        raise ConfigError(f"{f}.contact = {c.contact!r}: must be one of {list(CONTACT_LAWS)}")
+    if c.contact == "half-sine":
+        given = [k for k in _PLASTIC_KEYS if getattr(c, k) is not None]
+        if given:
+            raise ConfigError(
+                f"{f}.{given[0]}: only an elastic-plastic component has it (contact = 'half-sine'; "
+                "set contact = 'elastic-plastic' or drop the key)"
+            )
+        if c.contact_duration is None:
+            raise ConfigError(f"{f}.contact_duration: missing (required with contact = 'half-sine')")
+        _check.finite(f"{f}.contact_duration", c.contact_duration)
+        _check.positive(f"{f}.contact_duration", c.contact_duration)
+        return
+    if c.contact_duration is not None:
+        raise ConfigError(
+            f"{f}.contact_duration = {c.contact_duration:.6g} s: not used with contact = "
+            "'elastic-plastic' (its pulse follows from stiffness, yield_force and hardening); drop it"
+        )
+    for key in ("yield_force", "hardening"):
+        if getattr(c, key) is None:
+            raise ConfigError(f"{f}.{key}: missing (required with contact = 'elastic-plastic')")
+    for key in _PLASTIC_KEYS:
+        if getattr(c, key) is not None:
+            _check.finite(f"{f}.{key}", getattr(c, key))
+    _check.positive(f"{f}.yield_force", c.yield_force)
+    _check.non_negative(f"{f}.hardening", c.hardening)
+    if c.unloading_stiffness is not None:
+        _check.positive(f"{f}.unloading_stiffness", c.unloading_stiffness)
+    if c.hardening_exponent is not None:
+        _check.in_range(f"{f}.hardening_exponent", c.hardening_exponent, 0.1, 10.0, "must lie in [0.1, 10]")
+
+
+def _law_values(c: Component) -> tuple[float, float, float, float, float]:
+    """`(duration, F_y, k_p, k_u, n)` of a component, neutral values where its law has none."""
+    if c.contact == "half-sine":
+        return (c.contact_duration, 1.0, 0.0, c.stiffness, 1.0)
+    k_u = c.stiffness if c.unloading_stiffness is None else c.unloading_stiffness
+    n = 1.0 if c.hardening_exponent is None else c.hardening_exponent
+    return (math.pi * math.sqrt(c.mass / c.stiffness), c.yield_force, c.hardening, k_u, n)
+
+
 def _components(length, components: Sequence[Component]) -> Components:
     names = [c.name for c in components]
     for i, c in enumerate(components):
         f = f"projectile.component[{i}] ({c.name!r})"
         if names.count(c.name) != 1:
             raise ConfigError(f"{f}.name = {c.name!r}: component names must be unique")
-        for key in ("start", "end", "mass", "stiffness", "contact_duration"):
+        for key in ("start", "end", "mass", "stiffness"):
             _check.finite(f"{f}.{key}", getattr(c, key))
         _check.require(c.start >= 0, f"{f}.start", c.start, "must be >= 0 (the nose)")
         _check.require(c.end > c.start, f"{f}.end", c.end, f"must be > start = {c.start:.6g} m")
@@ -252,19 +347,20 @@ def _components(length, components: Sequence[Component]) -> Components:
         )
         _check.positive(f"{f}.mass", c.mass)
         _check.positive(f"{f}.stiffness", c.stiffness)
-        _check.positive(f"{f}.contact_duration", c.contact_duration)
+        _contact_law(c, f)
         if c.plastic_offset is not None:
             _check.non_negative(f"{f}.plastic_offset", c.plastic_offset)
         if i > 0:
             prev = components[i - 1]
+            tol = 1e-9 * length  # windows from mixed units ("1.1 cm", "11 mm") meet to rounding
             _check.require(
-                c.start >= prev.start,
+                c.start >= prev.start - tol,
                 f"{f}.start",
                 c.start,
                 f"components must be ordered from the nose (previous starts at {prev.start:.6g} m)",
             )
             _check.require(
-                c.start == prev.start or c.start >= prev.end,
+                abs(c.start - prev.start) <= tol or c.start >= prev.end - tol,
                 f"{f}.start",
                 c.start,
                 f"overlaps the window of {prev.name!r} ending at {prev.end:.6g} m "
@@ -278,18 +374,25 @@ def _components(length, components: Sequence[Component]) -> Components:
                     f"(one of {earlier})"
                 )
     as_array = lambda key: jnp.asarray([getattr(c, key) for c in components], dtype=float)  # noqa: E731
+    laws = [_law_values(c) for c in components]
+    law = lambda k: jnp.asarray([row[k] for row in laws], dtype=float)  # noqa: E731
     return Components(
         start=as_array("start"),
         end=as_array("end"),
         mass=as_array("mass"),
         stiffness=as_array("stiffness"),
-        duration=as_array("contact_duration"),
+        duration=law(0),
+        yield_force=law(1),
+        hardening=law(2),
+        unloading=law(3),
+        exponent=law(4),
         plastic_offset=jnp.asarray(
             [0.0 if c.plastic_offset is None else c.plastic_offset for c in components], dtype=float
         ),
         names=tuple(names),
         stacks_on=tuple(c.stacks_on for c in components),
         override=tuple(c.plastic_offset is not None for c in components),
+        contact=tuple(c.contact for c in components),
     )
 
 

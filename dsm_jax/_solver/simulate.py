@@ -16,7 +16,7 @@ from .._errors import ConfigError, DurationWarning, SolveError
 from .._physics.classify import ClassificationInputs, classify, warn_if_invalid
 from .._physics.model import DroneStrikeModel
 from .compile import filter_jit
-from .solve import ImpactSolution, in_chunks, is_uniform, solve
+from .solve import ImpactSolution, in_chunks, is_uniform, solve, still_running
 
 #: Velocities solved per compiled call in a batch (bounds memory; one program for any n).
 CHUNK = 1024
@@ -50,7 +50,7 @@ class Scenario:
 def estimate_duration(model: DroneStrikeModel, velocity: float) -> float:
     """Simulated time [s] long enough for the crush, every pulse and (hard) half a target period."""
     comp = model.projectile.components
-    pulse = float(jnp.max(comp.duration)) if comp.count else 0.0
+    pulse = float(jnp.max(comp.pulse_length(velocity))) if comp.count else 0.0
     duration = 1.5 * float(model.projectile.length) / velocity + 1.5 * pulse
     if model.hard:
         tgt = model.target
@@ -128,6 +128,8 @@ class Prediction:
                         "t0_s": float(pick(sol.contact_time)[i]),
                         "V_m_s": float(pick(sol.contact_velocity)[i]),
                         "restitution": float(pick(sol.restitution)[i]),
+                        "peak_force_N": float(pick(sol.component_peak)[i]),
+                        "flattening_m": float(pick(sol.flattening)[i]),
                     }
                     for i, name in enumerate(self.component_names)
                 ],
@@ -189,10 +191,8 @@ def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str) -> N
 
 
 def _warn_truncated(model, sol: ImpactSolution, velocities, ts) -> None:
-    running = np.isnan(np.atleast_1d(np.asarray(sol.crush_end_time)))
-    t0 = np.atleast_2d(np.asarray(sol.contact_time))
-    ends = t0 + np.asarray(model.projectile.components.duration)[None, :]
-    running |= np.any(np.nan_to_num(ends, nan=-np.inf) > ts[-1], axis=-1)
+    check = jax.vmap(still_running, in_axes=(None, 0)) if np.ndim(velocities) == 1 else still_running
+    running = np.atleast_1d(np.asarray(check(model, sol)))
     if np.any(running):
         v = np.atleast_1d(velocities)[running]
         warnings.warn(

@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._physics import contact
 from .._physics.model import DroneStrikeModel
 from .compile import jit
 from .integrate import integrate
@@ -32,7 +33,14 @@ class ImpactSolution(eqx.Module):
       part stopped or was used up (NaN if not within `ts`).
     - `peak_force` [N], `peak_time` [s], `impulse` [N s] (trapezoid over `ts`),
       `max_deflection` [m].
-    - `restitution`: implied coefficient of restitution of each component's pulse.
+    - `restitution`: coefficient of restitution of each component: implied by `k_e, t_f`
+      for a half-sine pulse; for an elastic-plastic body its separation velocity over its
+      approach velocity (relative to what it meets; NaN if still in contact at `ts[-1]`).
+    - `component_peak` [N]: each component's peak axial force: `V_i sqrt(k_e m_i)` for a
+      half-sine pulse, the largest force at its front on `ts` for an elastic-plastic body
+      (on the target, or on the body it stacks on); 0 where not reached.
+    - `flattening` [m]: permanent flattening of each elastic-plastic contact at `ts[-1]`
+      (`h - F_env(h) / k_u`, MODEL.md 9.1); NaN for half-sine components.
     - `result`: the diffrax result code; `num_steps`: accepted solver steps.
     """
 
@@ -50,6 +58,8 @@ class ImpactSolution(eqx.Module):
     impulse: jnp.ndarray
     max_deflection: jnp.ndarray
     restitution: jnp.ndarray
+    component_peak: jnp.ndarray
+    flattening: jnp.ndarray
     result: diffrax.RESULTS
     num_steps: jnp.ndarray
 
@@ -161,38 +171,48 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
     t1 = ts[-1] / time
 
     k = 5 if model.hard else 3
-    n_interp = x0.shape[0] if model.hard else k
+    n_interp = x0.shape[0] if model.hard else model.n_interpolated
     steps = integrate(model, x0, (velocity, scale, time), t1, n_interp)
     t_steps, n_saved = steps.ts, steps.count
     x_steps, dx_steps = steps.xs[:, :n_interp], steps.rates
     x_end = steps.xs[n_saved - 1] * scale
 
-    n = model.n_components
+    n, b = model.n_components, model.n_bodies
     if model.hard:
-        tau_end, V_end = x_end[k : k + n], x_end[k + n :]
+        tau_end, V_end = x_end[k + 3 * b : k + 3 * b + n], x_end[k + 3 * b + n :]
         reached = tau_end > 0
         t0 = ts[-1] - tau_end
     else:
-        V_end = x_end[k:]
+        V_end = x_end[k + 3 * b :]
         thresholds = model.contact_thresholds() / model.projectile.length
         t0, reached = _crossing_times(t_steps, n_saved, x_steps[:, 0], dx_steps[:, 0], thresholds)
+        for m, i in enumerate(model.projectile.components.elastic_plastic):
+            # A body is hit where its overlap p (the gap before contact, negated) reaches 0.
+            t0_i, reached_i = _crossing_times(
+                t_steps, n_saved, x_steps[:, k + m], dx_steps[:, k + m], jnp.zeros((1,), dtype)
+            )
+            t0, reached = t0.at[i].set(t0_i[0]), reached.at[i].set(reached_i[0])
         t0 = t0 * time
 
     tq = ts / time
     states = _hermite(t_steps, n_saved, x_steps, dx_steps, tq, uniform) * scale[:n_interp]
+    p, r, d = (states[:, k + j * b : k + (j + 1) * b] for j in range(3))
     if model.hard:
         force = jax.vmap(model.force, in_axes=(0, None))(states, velocity)
         s, v = states[:, 0], states[:, 1] - model.target.normal_factor() * states[:, 3]
         y = states[:, 2]
     else:
         s, v, z = states[:, 0], states[:, 1], states[:, 2]
-        force = jax.vmap(model.soft_force, in_axes=(0, 0, 0, 0, None, None, None))(
-            s, v, z, ts, t0, V_end, velocity
+        force = jax.vmap(model.soft_force, in_axes=(0, 0, 0, 0, 0, 0, None, None, None))(
+            s, v, z, p, d, ts, t0, V_end, velocity
         )
         y = jnp.zeros_like(ts)
     ended = (v <= 0) | (s >= model.projectile.length)
     crush_end = jnp.where(jnp.any(ended), ts[jnp.argmax(ended)], jnp.nan)
     i_peak = jnp.argmax(force)
+    peak, restitution, flattening = _component_diagnostics(
+        model, reached, V_end, x_end, p, d, t_steps, n_saved, x_steps, dx_steps, t0 / time, scale
+    )
     return ImpactSolution(
         ts=ts,
         force=force,
@@ -207,10 +227,56 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
         peak_time=ts[i_peak],
         impulse=jnp.trapezoid(force, ts),
         max_deflection=jnp.max(y),
-        restitution=model.projectile.components.restitution(),
+        restitution=restitution,
+        component_peak=peak,
+        flattening=flattening,
         result=steps.result,
         num_steps=n_saved - 1,
     )
+
+
+def _component_diagnostics(model, reached, V, x_end, p, d, t_steps, n_saved, x_steps, dx_steps, t0, scale):
+    """Per-component peak force [N], restitution and flattening [m] (see [`ImpactSolution`][]).
+
+    `p`, `d` are the bodies' states on the output grid, `x_end` the physical end state and
+    `t0` the scaled contact times.
+    """
+    comp = model.projectile.components
+    V_hit = jnp.where(reached, V, 0.0)
+    peak = jnp.where(comp.half_sine, V_hit * jnp.sqrt(comp.stiffness * comp.mass), 0.0)
+    restitution = jnp.where(comp.half_sine, comp.restitution(), jnp.nan)
+    flattening = jnp.full((comp.count,), jnp.nan, dtype=V.dtype)
+    if not model.n_bodies:
+        return peak, restitution, flattening
+    k, b = (5 if model.hard else 3), model.n_bodies
+    idx = jnp.asarray(comp.elastic_plastic, dtype=int)
+    p_end, r_end, d_end = (x_end[k + j * b : k + (j + 1) * b] for j in range(3))
+    laws = model.body_laws()
+    forces = jax.vmap(model.body_forces)(p, d)
+    peak = peak.at[idx].set(jnp.where(reached[idx], jnp.max(forces, axis=0), 0.0))
+    flattening = flattening.at[idx].set(contact.flattening(p_end + d_end, *laws))
+    # Approach and separation velocities relative to what each body meets.
+    base_r_end = jnp.zeros_like(r_end)
+    base_r_hit = jnp.zeros_like(r_end)
+    pos = {c: m for m, c in enumerate(comp.elastic_plastic)}
+    for j, i in model._stacked():
+        r_i = _hermite(t_steps, n_saved, x_steps, dx_steps, t0[j : j + 1])[0, k + b + pos[i]]
+        base_r_hit = base_r_hit.at[pos[j]].set(r_i * scale[k + b + pos[i]])
+        base_r_end = base_r_end.at[pos[j]].set(r_end[pos[i]])
+    separated = (contact.force(p_end, p_end + d_end, *laws) <= 0) & (r_end - base_r_end < 0) & reached[idx]
+    approach = jnp.where(reached[idx], V[idx] - base_r_hit, 1.0)
+    e = jnp.where(separated, -(r_end - base_r_end) / approach, jnp.nan)
+    return peak, restitution.at[idx].set(e), flattening
+
+
+def still_running(model: DroneStrikeModel, sol: ImpactSolution):
+    """Whether the impact is still going on at `ts[-1]` (traceable, one solution): the crush
+    has not ended, a half-sine pulse ends later, or an elastic-plastic body is still in contact."""
+    comp = model.projectile.components
+    ends = jnp.where(comp.half_sine, sol.contact_time + comp.duration, -jnp.inf)
+    in_contact = ~comp.half_sine & sol.reached & jnp.isnan(sol.restitution)
+    late = jnp.nan_to_num(ends, nan=-jnp.inf) > sol.ts[-1]
+    return jnp.isnan(sol.crush_end_time) | jnp.any(late | in_contact)
 
 
 def is_uniform(ts: np.ndarray) -> bool:

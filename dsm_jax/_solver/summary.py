@@ -18,8 +18,9 @@ def summarize(model: DroneStrikeModel, sol: ImpactSolution, threshold=None) -> d
     """Scalar outputs of one solution (traceable; SI units in the keys).
 
     - `peak_force_N`, `t_peak_s`, `impulse_Ns`, `max_deflection_m` (0 on a rigid target);
-    - `peak_<component>_N`: the normal peak `f V_i sqrt(k_e m_i)` of each component's
-      half-sine pulse (0 where the crush front never reached it);
+    - `peak_<component>_N`: the normal peak of each component's force, `f V_i sqrt(k_e m_i)`
+      for a half-sine pulse, the largest contact force at an elastic-plastic body's front
+      (0 where the crush front never reached it);
     - `time_above_threshold_s` when `threshold` [N] is given: time with `P > threshold`
       on the output grid.
     """
@@ -31,9 +32,7 @@ def summarize(model: DroneStrikeModel, sol: ImpactSolution, threshold=None) -> d
     }
     comp = model.projectile.components
     if comp.count:
-        # V_i is NaN where not reached; zero it first so that no NaN reaches a gradient.
-        V = jnp.where(sol.reached, sol.contact_velocity, 0.0)
-        amplitude = model.target.normal_factor() * V * jnp.sqrt(comp.stiffness * comp.mass)
+        amplitude = model.target.normal_factor() * sol.component_peak
         for i, name in enumerate(comp.names):
             out[component_column(name)] = amplitude[i]
     if threshold is not None:
