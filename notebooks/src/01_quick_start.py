@@ -1,4 +1,14 @@
-# Source of notebooks/01_quick_start.ipynb (build with: python notebooks/build.py 01)
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
 
 # %% [markdown]
 # # 1. Quick start: predict a drone strike

@@ -1,4 +1,14 @@
-# Source of notebooks/02_soft_impact_substitute.ipynb (build with: python notebooks/build.py 02)
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
 
 # %% [markdown]
 # # 2. Soft impact: the substitute structure on the rigid target (paper section 4.1)

@@ -1,4 +1,14 @@
-# Source of notebooks/03_hard_impact_plate.ipynb (build with: python notebooks/build.py 03)
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
 
 # %% [markdown]
 # # 3. Hard impact: the substitute structure on the Al2024-T3 plate (paper section 4.2)

@@ -1,4 +1,14 @@
-# Source of notebooks/04_full_quadcopter.ipynb (build with: python notebooks/build.py 04)
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
 
 # %% [markdown]
 # # 4. The full quadcopter: rigid wall, plate and wing leading edge (paper section 5)

@@ -1,4 +1,14 @@
-# Source of notebooks/05_validity_limits.ipynb (build with: python notebooks/build.py 05)
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
 
 # %% [markdown]
 # # 5. Validity limits (paper section 6)

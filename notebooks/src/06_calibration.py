@@ -1,4 +1,14 @@
-# Source of notebooks/06_calibration.ipynb (build with: python notebooks/build.py 06)
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
 
 # %% [markdown]
 # # 6. Calibration: $k_e$, $t_f$ and $x_{plas}$ from reference curves

@@ -1,4 +1,14 @@
-# Source of notebooks/07_sensitivity_design.ipynb (build with: python notebooks/build.py 07)
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
 
 # %% [markdown]
 # # 7. Sensitivity and design
