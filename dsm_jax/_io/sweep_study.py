@@ -33,6 +33,7 @@ from .._analysis.sweep import evaluate_cases, study_grid
 from .._errors import ConfigError
 from .._solver.simulate import Scenario
 from .._solver.summary import OUTPUTS
+from .outputs import check_file, write_with
 from .toml import check_keys, read_toml
 from .units import to_si
 
@@ -379,25 +380,27 @@ def check_output(path: Path, force: bool, where: str = "output") -> None:
     """Refuse an existing output (without `force`) or an unknown format, before any solve."""
     if path.suffix not in (".csv", ".npz"):
         raise ConfigError(f"{where} = {str(path)!r}: must end in .csv or .npz")
-    if path.exists() and not force:
-        raise ConfigError(f"{where} = {str(path)!r}: the file exists; pass --force to overwrite it")
+    check_file(path, force, where)
 
 
 def write_table(table: dict, path: Path) -> None:
     """Write a table: `.csv` one row per case (no curves), `.npz` compressed with the curves."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix == ".npz":
-        np.savez_compressed(path, **table)
+        write_with(path, lambda tmp: np.savez_compressed(tmp, **table))
         return
     if "force" in table:
         raise ConfigError(f"output = {str(path)!r}: curves need an .npz output (or set curves = false)")
     keys = list(table)
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(keys)
-        for row in zip(*(table[k].tolist() for k in keys), strict=True):
-            writer.writerow("" if isinstance(x, float) and np.isnan(x) else x for x in row)
+
+    def write_csv(tmp: Path) -> None:
+        with tmp.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(keys)
+            for row in zip(*(table[k].tolist() for k in keys), strict=True):
+                writer.writerow("" if isinstance(x, float) and np.isnan(x) else x for x in row)
+
+    write_with(path, write_csv)
 
 
 def read_table(path) -> dict[str, np.ndarray]:

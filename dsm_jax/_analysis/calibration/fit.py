@@ -184,20 +184,20 @@ class CalibrationResult:
 
     def write(self, folder, force: bool = False) -> Path:
         """Write `report.json` and `fit.png` into `folder` (refuses an existing one unless `force`)."""
-        folder = Path(folder)
-        _check_output(folder, force)
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / "report.json").write_text(json.dumps(_jsonable(self.to_dict()), indent=2) + "\n")
+        from ..._io.outputs import write_text
         from ..._plot.curves import plot_fit
 
+        folder = _check_output(folder, force)
+        write_text(folder / "report.json", json.dumps(_jsonable(self.to_dict()), indent=2) + "\n")
         plot_fit(self.plot_data, folder / "fit.png")
         return folder
 
 
-def _check_output(folder: Path, force: bool) -> None:
-    """Refuse to write into an existing, non-empty folder unless `force`."""
-    if folder.exists() and any(folder.iterdir()) and not force:
-        raise ConfigError(f"output = {str(folder)!r}: the folder exists and is not empty; pass --force")
+def _check_output(folder, force: bool) -> Path:
+    """Refuse a file, or an existing non-empty folder unless `force`."""
+    from ..._io.outputs import check_folder
+
+    return check_folder(folder, force, "output", flag="force=True")
 
 
 def _jsonable(x):
@@ -390,7 +390,7 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
 
     study = study_or_path if isinstance(study_or_path, Study) else load_study(study_or_path)
     if output is not None:
-        _check_output(Path(output), force)  # before the fit, not after it
+        _check_output(output, force)  # before the fit, not after it
     problem, curves, scenarios = _build_problem(study)
     slots = problem.slots
     settings = study.fit
