@@ -28,13 +28,7 @@ from ._analysis.global_sensitivity import (  # noqa: E402
     saltelli_sample,
     sobol_indices,
 )
-from ._analysis.sensitivity import (  # noqa: E402
-    LocalSensitivity,
-    local_sensitivity,
-    plot_tornado,
-    plot_velocity_sensitivity,
-    velocity_sensitivity,
-)
+from ._analysis.sensitivity import LocalSensitivity, local_sensitivity, velocity_sensitivity  # noqa: E402
 from ._analysis.sweep import classify_cases, evaluate_cases, study_grid  # noqa: E402
 from ._curves.curve import ReferenceCurve  # noqa: E402
 from ._curves.filters import (  # noqa: E402
@@ -72,6 +66,7 @@ from ._physics.projectile import (  # noqa: E402
 from ._physics.smooth import smooth_step  # noqa: E402
 from ._physics.spring_mass import one_dof_force, two_dof_hertz  # noqa: E402
 from ._physics.target import DeformableTarget, RigidTarget  # noqa: E402
+from ._plot.sensitivity import plot_tornado, plot_velocity_sensitivity  # noqa: E402
 from ._plot.sweep import plot_envelope, plot_heatmap  # noqa: E402
 from ._solver.compile import compiler_options  # noqa: E402
 from ._solver.simulate import Prediction, Scenario, astype, estimate_duration, simulate, time_grid  # noqa: E402

@@ -223,6 +223,18 @@ def output_paths(output: Path, study: SensitivityStudy) -> dict:
     return paths
 
 
+def check_outputs(output: Path, study: SensitivityStudy, force: bool, where: str, *, flag="--force") -> dict:
+    """[`output_paths`][], each refused if it exists (unless `force`); `where` names `output`
+    (`"--output"`, `"sensitivity.output"`), the plots are named after it."""
+    from .outputs import check_file, check_plot
+
+    paths = output_paths(Path(output), study)
+    for key, path in paths.items():
+        name = where if key == "json" else f"{where} ({key} plot)"
+        (check_file if key == "json" else check_plot)(path, force, name, flag=flag)
+    return paths
+
+
 def run_sensitivity_study(study: SensitivityStudy, output=None, *, force: bool = False) -> dict:
     """Run a study and write its JSON report and plots; returns the report.
 
@@ -230,20 +242,15 @@ def run_sensitivity_study(study: SensitivityStudy, output=None, *, force: bool =
     (before any solve).
     """
     from .._analysis.global_sensitivity import global_sensitivity
-    from .._analysis.sensitivity import (
-        local_sensitivity,
-        plot_tornado,
-        plot_velocity_sensitivity,
-        velocity_sensitivity,
-    )
+    from .._analysis.sensitivity import local_sensitivity, velocity_sensitivity
+    from .._plot.sensitivity import plot_tornado, plot_velocity_sensitivity
+    from .outputs import write_text
 
+    where = "output" if output is not None else "sensitivity.output"
     output = Path(output) if output is not None else study.output
     if output is None:
         raise ConfigError("sensitivity.output: missing; give it in [sensitivity] or pass --output FILE")
-    paths = output_paths(output, study)
-    for key, path in paths.items():
-        if path.exists() and not force:
-            raise ConfigError(f"output {key} = {str(path)!r}: the file exists; pass --force to overwrite it")
+    paths = check_outputs(output, study, force, where, flag="force=True")
     sc = study.scenario
     local = local_sensitivity(sc, study.inputs, study.velocity, threshold=study.threshold)
     report = {"study": str(study.source) if study.source else None, "scenario": sc.name, **local.as_dict()}
@@ -273,11 +280,10 @@ def run_sensitivity_study(study: SensitivityStudy, output=None, *, force: bool =
         report["sobol_settings"] = result.settings()
         report["sobol_settings"]["warnings"] = sorted({str(w.message) for w in caught})
     report["plots"] = {k: p.name for k, p in paths.items() if k != "json"}
-    output.parent.mkdir(parents=True, exist_ok=True)
     plot_tornado(local, paths["tornado"], title=f"{sc.name}: local sensitivities at {study.velocity:.4g} m/s")
     if study.velocities is not None:
         plot_velocity_sensitivity(
             sweep, paths["velocity"], title=f"{sc.name}: elasticities along the velocity sweep"
         )
-    output.write_text(json.dumps(report, indent=2, allow_nan=False), encoding="utf-8")
+    write_text(output, json.dumps(report, indent=2, allow_nan=False))
     return report

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from .figure import new_figure, save
+
 _UNITS = (
     ("Ns", "N s"),
     ("N", "N"),
@@ -47,15 +49,6 @@ def _runs(mask: np.ndarray):
         yield from ((i, a, b) for a, b in zip(starts, stops, strict=True))
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_envelope(table: dict, path, *, output: str = "peak_force_N", title: str = "") -> None:
     """Peak force [kN] against impact velocity, one line per case (orientation and target).
 
@@ -64,8 +57,8 @@ def plot_envelope(table: dict, path, *, output: str = "peak_force_N", title: str
     that velocity invalid: below `v_ls`, above `v_50`, or hard by the criteria on a rigid
     target); velocities outside the validity range of every case are shaded.
     """
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    fig = new_figure(figsize=(7, 4.2))
+    ax = fig.subplots()
     others = [k for k in _inputs(table) if np.unique(table[k]).size > 1]
     everywhere = np.unique(table["velocity_m_s"])
     invalid = np.ones(everywhere.size, bool)
@@ -98,8 +91,7 @@ def plot_envelope(table: dict, path, *, output: str = "peak_force_N", title: str
     ax.set_xlim(everywhere.min(), everywhere.max())
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
 
 
 def plot_heatmap(table: dict, path, x: str, y: str, *, output: str = "peak_force_N", title: str = "") -> None:
@@ -110,11 +102,9 @@ def plot_heatmap(table: dict, path, x: str, y: str, *, output: str = "peak_force
     """
     from matplotlib.patches import Rectangle
 
-    plt = _pyplot()
     labels = list(dict.fromkeys(table["case"].tolist()))
-    fig, axes = plt.subplots(
-        1, len(labels), figsize=(5.2 * len(labels), 4), constrained_layout=True, squeeze=False
-    )
+    fig = new_figure(figsize=(5.2 * len(labels), 4))
+    axes = fig.subplots(1, len(labels), squeeze=False)
     scale, unit = (1e3, " [kN]") if output.endswith("_N") else (1.0, "")
     for ax, label in zip(axes[0], labels, strict=True):
         rows = table["case"] == label
@@ -144,5 +134,4 @@ def plot_heatmap(table: dict, path, x: str, y: str, *, output: str = "peak_force
         ax.set_xlabel(_label(x))
         ax.set_ylabel(_label(y))
         ax.set_title(f"{title} {label}{note}".strip(), fontsize=10)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
