@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import dsm_jax
 from dsm_jax._cli.main import main
 
 EXAMPLE = str(Path(__file__).parents[1] / "examples" / "substitute_k6.toml")
@@ -78,3 +79,86 @@ def test_cli_errors(tmp_path, capsys):
     assert "CONFIG.toml or --preset" in capsys.readouterr().err
     assert main(["predict", "--preset", "nope"]) == 2
     assert "unknown" in capsys.readouterr().err
+
+
+CURVES = Path(__file__).parent / "fixtures" / "curves"
+
+
+def test_parser_knows_every_command_module():
+    from dsm_jax._cli.parser import COMMANDS, build_parser
+
+    choices = build_parser()._subparsers._group_actions[0].choices
+    assert set(choices) == set(COMMANDS)
+    for module in COMMANDS.values():
+        assert callable(__import__(f"dsm_jax._cli.{module}", fromlist=["run"]).run)
+
+
+def test_presets_listing_matches_the_presets(capsys):
+    assert main(["presets"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(dsm_jax.preset_names())
+    for line, name in zip(lines, dsm_jax.preset_names(), strict=True):
+        sc = dsm_jax.preset(name)
+        assert line == f"{name:24s} {sc.velocity:7.4g} m/s  {sc.about.get('description', sc.name)}"
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--time-unit", "parsec"], ["--time-unit 'parsec'", "not a time unit"]),
+        ([], ["--time-unit 'ms'", "--force-unit 'kN'", "--unit-system"]),
+        (
+            ["--unit-system", "mm-ms-kg-kN", "--time-unit", "s"],
+            ["either --unit-system or --time-unit/--force-unit"],
+        ),
+        (["--unit-system", "mm-ms"], ["--unit-system = 'mm-ms'"]),
+    ],
+)
+def test_compare_messages_name_flags(extra, words, capsys):
+    assert main(["compare", EXAMPLE, str(CURVES / "cfn_history.csv"), *extra]) == 2
+    err = capsys.readouterr().err
+    for w in words:
+        assert w in err
+    for python_name in ("time_unit", "force_unit", "unit_system"):
+        assert python_name not in err
+
+
+def test_compare_filter_message_names_flag(capsys):
+    assert main(["compare", EXAMPLE, str(CURVES / "halfsine_ms_kN.csv"), "--filter", "bogus"]) == 2
+    assert "--filter = 'bogus'" in capsys.readouterr().err
+
+
+def test_predict_velocity_message_names_flag(capsys):
+    assert main(["predict", EXAMPLE, "--velocity", "-3"]) == 2
+    assert "--velocity = -3" in capsys.readouterr().err
+
+
+def test_plots_checked_before_the_solve(tmp_path, capsys):
+    png = tmp_path / "k6.png"
+    png.write_bytes(b"keep me")
+    assert main(["predict", EXAMPLE, "--plot", str(png)]) == 2
+    assert "--plot" in (err := capsys.readouterr().err) and "--force" in err
+    assert png.read_bytes() == b"keep me"
+    assert main(["predict", EXAMPLE, "--plot", str(tmp_path / "k6.nope")]) == 2
+    assert "--plot" in (err := capsys.readouterr().err) and "unknown image format" in err
+    assert main(["predict", EXAMPLE, "--out", str(tmp_path)]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_calibrate_output_naming_a_file(tmp_path, capsys):
+    root = Path(__file__).parents[1]
+    study = tmp_path / "study.toml"
+    study.write_text(
+        f'[study]\nconfig = "{(root / "reference_curves" / "motor.toml").as_posix()}"\noutput = "out"\n'
+        f'[[study.curve]]\nfile = "{(root / "reference_curves" / "motor_rigid_v100.csv").as_posix()}"\n'
+        'velocity = "100 m/s"\n[parameters.k_e]\ninitial = "10000 kN/m"\nbounds = ["2000 kN/m", "50000 kN/m"]\n'
+    )
+    taken = tmp_path / "taken.txt"
+    taken.write_text("keep me")
+    assert main(["calibrate", str(study), "--output", str(taken)]) == 2
+    err = capsys.readouterr().err
+    assert "--output" in err and "is a file, not a folder" in err
+    assert taken.read_text() == "keep me"
+    (tmp_path / "out").write_text("")
+    assert main(["calibrate", str(study)]) == 2
+    assert "study.output" in capsys.readouterr().err

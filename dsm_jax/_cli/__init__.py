@@ -1,0 +1,1 @@
+"""The `dsm-jax` command line: the parser, and one module per command."""

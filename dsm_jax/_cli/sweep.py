@@ -1,0 +1,62 @@
+"""`dsm-jax sweep`: batched predictions over a grid or sample of inputs (a study file)."""
+
+import dataclasses
+import time
+import warnings
+from pathlib import Path
+
+from .._errors import ConfigError
+from .common import print_warnings
+
+
+def write_plots(args, table) -> None:
+    """The `--plot` envelope and (`sweep` only) the `--heatmap` of a finished table."""
+    from .._plot.sweep import plot_envelope, plot_heatmap
+
+    if args.plot is not None:
+        plot_envelope(table, args.plot)
+        print(f"wrote {args.plot}")
+    if getattr(args, "heatmap", None) is not None:
+        x, y = list(table)[2:4]  # the columns of the first two varied inputs, after case_index, case
+        plot_heatmap(table, args.heatmap, x, y)
+        print(f"wrote {args.heatmap}")
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from .._io.outputs import check_plot
+    from .._io.sweep_study import check_output, load_sweep, parse_shard, run_sweep, shard_path, write_table
+
+    study = load_sweep(args.study)
+    shard = None if args.shard is None else parse_shard(args.shard)
+    output = Path(args.output) if args.output else study.output
+    if output is None:
+        raise ConfigError("sweep.output: missing; give it in [sweep] or pass --output FILE")
+    if shard is not None and not args.output:
+        output = shard_path(output, shard)
+    check_output(output, args.force, "--output" if args.output else "sweep.output")
+    study = dataclasses.replace(study, output=output)
+    if study.curves and output.suffix != ".npz":
+        raise ConfigError(f"output = {str(output)!r}: curves = true needs an .npz output")
+    for option in ("plot", "heatmap"):
+        path = getattr(args, option)
+        if path is not None:
+            check_plot(path, args.force, f"--{option}")
+    if args.heatmap is not None and len(study.names) < 2:
+        raise ConfigError(f"--heatmap: needs two varied inputs (the study varies {list(study.names)})")
+    start = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        table = run_sweep(study, shard, progress=study.n_cases > study.chunk)
+    print_warnings(caught)
+    write_table(table, output)
+    n = table["case_index"].size
+    elapsed = time.perf_counter() - start
+    print(
+        f"{n} cases in {elapsed:.1f} s ({n / elapsed:.0f} cases/s); {int((~table['valid']).sum())} outside "
+        f"the validity range; max peak force {np.nanmax(table['peak_force_N']) / 1e3:.4g} kN"
+    )
+    print(f"wrote {output}")
+    write_plots(args, table)
+    return 0
