@@ -2,6 +2,7 @@
 zero phase, DC gain, refusals, the JAX versions against NumPy, gradients, filter_curve."""
 
 import math
+import pathlib
 
 import jax
 import jax.numpy as jnp
@@ -403,3 +404,90 @@ def test_filter_curve_refuses_non_uniform_sampling_and_low_rate():
     coarse = ReferenceCurve(np.arange(100) * 2e-4, np.ones(100), {})
     with pytest.raises(ConfigError, match="too coarse for CFC 1000"):
         filter_curve(coarse, "cfc1000")
+
+
+# --- one filter-name grammar: the API, study files and the CLI --------------------------------
+
+# Every spelling shown in the README, the docstrings, `dsm-jax compare --help` and issue 12, with
+# the name it normalises to.
+SPELLINGS = [
+    ("cfc1000", "cfc1000"),
+    ("CFC 1000", "cfc1000"),
+    ("CFC 600", "cfc600"),
+    ("cfc_1000", "cfc1000"),
+    ("cfc:1000", "cfc1000"),
+    ("cfc-180", "cfc180"),
+    ("butterworth:1000", "butterworth:1000"),
+    ("butterworth 1000", "butterworth:1000"),
+    ("butterworth_1000", "butterworth:1000"),
+    ("Butterworth:1000 Hz", "butterworth:1000"),
+    ("none", "none"),
+]
+BAD_SPELLINGS = ["cfc", "lowpass:1000", "butterworth", "cfc-x", "cfc0", "cfcinf", "", 1000]
+
+
+@pytest.mark.parametrize("spec, name", SPELLINGS)
+def test_every_spelling_parses_and_filters(spec, name):
+    from dsm_jax._curves.filters import parse_filter
+
+    assert parse_filter(spec).text == name
+    out = filter_curve(make_curve(), spec)
+    assert out.meta["filter"] == name
+    if name != "none":
+        np.testing.assert_array_equal(out.force, filter_curve(make_curve(), name).force)
+
+
+@pytest.mark.parametrize("spec", BAD_SPELLINGS)
+def test_bad_spellings_are_refused_everywhere(spec):
+    from dsm_jax._curves.filters import parse_filter
+    from dsm_jax._io.calibration_study import check_filter
+
+    for call in (parse_filter, lambda s: check_filter(s, "study.curve[0].filter")):
+        with pytest.raises(ConfigError, match="unknown filter"):
+            call(spec)
+
+
+@pytest.mark.parametrize("spec, name", SPELLINGS)
+def test_every_spelling_in_a_study_file(tmp_path, spec, name):
+    from dsm_jax._io.calibration_study import load_study
+
+    motor = pathlib.Path(__file__).parents[1] / "reference_curves" / "motor.toml"
+    (tmp_path / "curve.csv").write_text("time_s,force_N\n0,0\n1e-6,1\n2e-6,0\n")
+    study = tmp_path / "study.toml"
+    study.write_text(
+        f'[study]\nconfig = "{motor.as_posix()}"\n[[study.curve]]\nfile = "curve.csv"\n'
+        f'velocity = "100 m/s"\nfilter = "{spec}"\n'
+        '[parameters.k_e]\ninitial = "10000 kN/m"\nbounds = ["2000 kN/m", "50000 kN/m"]\n'
+    )
+    assert load_study(study).curves[0].filter == name
+
+
+def _compare_with_spellings(tmp_path, capsys, spellings):
+    import json
+
+    import dsm_jax
+    from dsm_jax._cli.main import main
+
+    example = pathlib.Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
+    pred = dsm_jax.simulate(dsm_jax.load_config(example), ts=np.linspace(0.0, 1.5e-3, 1501))
+    curve = tmp_path / "same.csv"
+    np.savetxt(curve, np.c_[pred.ts, pred.force], delimiter=",", header="time_s,force_N", comments="")
+    results = {}
+    for spec in dict.fromkeys([s for s, _ in spellings] + [n for _, n in spellings]):
+        assert main(["compare", str(example), str(curve), "--filter", spec, "--json"]) == 0, spec
+        results[spec] = json.loads(capsys.readouterr().out)
+        assert results[spec]["r2"] == pytest.approx(1.0, abs=1e-9)
+    for spec, name in spellings:  # each spelling gives the same comparison as its normal name
+        assert results[spec] == results[name]
+    assert main(["compare", str(example), str(curve), "--filter", "cfc"]) == 2
+    assert "unknown filter" in capsys.readouterr().err
+
+
+def test_issue_spellings_on_the_command_line(tmp_path, capsys):
+    # a spelling the CLI's checker used to refuse (issue 12); all of them: the slow test below
+    _compare_with_spellings(tmp_path, capsys, [("butterworth 1000", "butterworth 1000")])
+
+
+@pytest.mark.slow
+def test_every_spelling_on_the_command_line(tmp_path, capsys):
+    _compare_with_spellings(tmp_path, capsys, SPELLINGS)

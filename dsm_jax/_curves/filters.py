@@ -36,8 +36,10 @@ All times are in seconds and frequencies in Hz; `dt` is the (uniform) sampling i
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
+import re
 
 import jax
 import jax.numpy as jnp
@@ -106,26 +108,22 @@ def _pad_samples(n: int, dt: float, padding: str, pad_time: float) -> int:
     return int(min(n - 1, math.ceil(pad_time / dt - 1e-9)))
 
 
-def _check_signal_np(func: str, force) -> np.ndarray:
-    x = np.asarray(force, dtype=np.float64)
-    if x.ndim != 1 or x.size < 2:
-        raise ConfigError(f"{func}: force must be 1-D with at least 2 samples (got shape {x.shape})")
-    if not np.all(np.isfinite(x)):
+def _check_signal(func: str, force, backend: str):
+    """The signal as a 1-D float array of the backend (NumPy: finite float64; JAX: any float)."""
+    if backend == "numpy":
+        x = np.asarray(force, dtype=np.float64)
+        hint = ""
+    else:
+        x = jnp.asarray(force)
+        if not jnp.issubdtype(x.dtype, jnp.floating):
+            x = x.astype(float)
+        hint = "; use jax.vmap for a batch"
+    if x.ndim != 1 or x.shape[0] < 2:
+        raise ConfigError(f"{func}: force must be 1-D with at least 2 samples (got shape {x.shape}){hint}")
+    if backend == "numpy" and not np.all(np.isfinite(x)):
         raise ConfigError(
             f"{func}: force has {int((~np.isfinite(x)).sum())} non-finite value(s); a recursive filter "
             "spreads them over the whole curve"
-        )
-    return x
-
-
-def _check_signal_jax(func: str, force) -> jax.Array:
-    x = jnp.asarray(force)
-    if not jnp.issubdtype(x.dtype, jnp.floating):
-        x = x.astype(float)
-    if x.ndim != 1 or x.shape[0] < 2:
-        raise ConfigError(
-            f"{func}: force must be 1-D with at least 2 samples (got shape {x.shape}); "
-            "use jax.vmap for a batch"
         )
     return x
 
@@ -333,22 +331,32 @@ def butterworth_filter_info(
     }
 
 
-# --- NumPy implementation --------------------------------------------------------------------
+# --- application: one implementation, NumPy or JAX arrays ----------------------------------
 
 
-def _extend_np(x: np.ndarray, npad: int, padding: str) -> np.ndarray:
+def _extend(x, npad: int, padding: str, xp):
+    """The signal extended by `npad` samples at each end (`xp` is `numpy` or `jax.numpy`)."""
     if npad == 0:
         return x
     head, tail = x[npad:0:-1], x[-2 : -npad - 2 : -1]
     if padding == "odd":
         head, tail = 2.0 * x[0] - head, 2.0 * x[-1] - tail
     elif padding == "constant":
-        head, tail = np.full(npad, x[0]), np.full(npad, x[-1])
-    return np.concatenate([head, x, tail])
+        head, tail = xp.full((npad,), x[0], x.dtype), xp.full((npad,), x[-1], x.dtype)
+    return xp.concatenate([head, x, tail])
+
+
+def _section_step(section, state, value):
+    """One sample through one second-order section (transposed direct form II):
+    `((z1, z2), out)` from the state `(z1, z2)` and the input `value`."""
+    b0, b1, b2, a1, a2 = section
+    z1, z2 = state
+    out = b0 * value + z1
+    return (b1 * value - a1 * out + z2, b2 * value - a2 * out), out
 
 
 def _run_sections_np(sections, x: np.ndarray) -> np.ndarray:
-    """Cascade of second-order sections (transposed direct form II), steady-state start.
+    """Cascade of second-order sections over `x`, steady-state start, in Python floats.
 
     The recursion runs on the deviation from the first sample from a zero state, which is
     the same as starting in the steady state of that sample (each section has unit gain at
@@ -357,21 +365,58 @@ def _run_sections_np(sections, x: np.ndarray) -> np.ndarray:
     """
     first = float(x[0])
     y = (x - first).tolist()
-    for b0, b1, b2, a1, a2 in sections:
-        z1 = z2 = 0.0
+    for section in sections:
+        state = (0.0, 0.0)
         for i, v in enumerate(y):
-            out = b0 * v + z1
-            z1 = b1 * v - a1 * out + z2
-            z2 = b2 * v - a2 * out
-            y[i] = out
+            state, y[i] = _section_step(section, state, v)
     return np.asarray(y, dtype=np.float64) + first
 
 
-def _zero_phase_np(sections, x: np.ndarray, npad: int, padding: str) -> np.ndarray:
-    ext = _extend_np(x, npad, padding)
-    forward = _run_sections_np(sections, ext)
-    both = _run_sections_np(sections, forward[::-1])[::-1]
-    return both[npad : npad + x.size].copy()
+def _run_sections_jax(sections, x: jax.Array) -> jax.Array:
+    """The cascade of [`_run_sections_np`][] as one `lax.scan` (all sections per sample)."""
+    first = x[0]
+    zero = jnp.zeros((), x.dtype)
+
+    def step(states, value):
+        new_states = []
+        for section, state in zip(sections, states, strict=True):
+            state, value = _section_step(section, state, value)
+            new_states.append(state)
+        return tuple(new_states), value
+
+    _, y = jax.lax.scan(step, tuple((zero, zero) for _ in sections), x - first)
+    return y + first
+
+
+def _zero_phase(sections, x, npad: int, padding: str, backend: str):
+    """Extend, run forward, run backward (on the reversed signal), drop the extension."""
+    xp, run = (np, _run_sections_np) if backend == "numpy" else (jnp, _run_sections_jax)
+    sections = tuple(tuple(float(c) for c in s) for s in sections)
+    ext = _extend(x, npad, padding, xp)
+    forward = run(sections, ext)
+    both = run(sections, forward[::-1])[::-1]
+    out = both[npad : npad + x.shape[0]]
+    return out.copy() if backend == "numpy" else out
+
+
+def _apply(func: str, backend: str, force, design: dict, padding, pad_time):
+    """Check the signal and the padding, then filter with the design's sections."""
+    x = _check_signal(func, force, backend)
+    padding, pad_time = _check_padding(func, padding, pad_time)
+    npad = _pad_samples(int(x.shape[0]), design["dt"], padding, pad_time)
+    return _zero_phase(design["sos"], x, npad, padding, backend)
+
+
+def _cfc(func, backend, force, dt, cfc, padding, pad_time, min_rate_ratio):
+    return _apply(func, backend, force, _cfc_design(func, dt, cfc, min_rate_ratio), padding, pad_time)
+
+
+def _butterworth(func, backend, force, dt, cutoff_hz, order, cutoff_at, padding, pad_time):
+    design = _butterworth_design(func, dt, cutoff_hz, order, cutoff_at)
+    return _apply(func, backend, force, design, padding, pad_time)
+
+
+# --- NumPy versions --------------------------------------------------------------------------
 
 
 def cfc_filter(
@@ -421,11 +466,7 @@ def cfc_filter(
 
     The record of what was done (coefficients, padding) is [`cfc_filter_info`][].
     """
-    x = _check_signal_np("cfc_filter", force)
-    design = _cfc_design("cfc_filter", dt, cfc, min_rate_ratio)
-    padding, pad_time = _check_padding("cfc_filter", padding, pad_time)
-    npad = _pad_samples(x.size, design["dt"], padding, pad_time)
-    return _zero_phase_np(design["sos"], x, npad, padding)
+    return _cfc("cfc_filter", "numpy", force, dt, cfc, padding, pad_time, min_rate_ratio)
 
 
 def butterworth_filter(
@@ -470,51 +511,12 @@ def butterworth_filter(
 
     The record of what was done is [`butterworth_filter_info`][].
     """
-    x = _check_signal_np("butterworth_filter", force)
-    design = _butterworth_design("butterworth_filter", dt, cutoff_hz, order, cutoff_at)
-    padding, pad_time = _check_padding("butterworth_filter", padding, pad_time)
-    npad = _pad_samples(x.size, design["dt"], padding, pad_time)
-    return _zero_phase_np(design["sos"], x, npad, padding)
+    return _butterworth(
+        "butterworth_filter", "numpy", force, dt, cutoff_hz, order, cutoff_at, padding, pad_time
+    )
 
 
-# --- JAX implementation ----------------------------------------------------------------------
-
-
-def _extend_jax(x: jax.Array, npad: int, padding: str) -> jax.Array:
-    if npad == 0:
-        return x
-    head, tail = x[npad:0:-1], x[-2 : -npad - 2 : -1]
-    if padding == "odd":
-        head, tail = 2.0 * x[0] - head, 2.0 * x[-1] - tail
-    elif padding == "constant":
-        head, tail = jnp.full((npad,), x[0], x.dtype), jnp.full((npad,), x[-1], x.dtype)
-    return jnp.concatenate([head, x, tail])
-
-
-def _run_sections_jax(sections, x: jax.Array, reverse: bool) -> jax.Array:
-    """The cascade of [`_run_sections_np`][] as one `lax.scan` (all sections per step)."""
-    first = x[-1] if reverse else x[0]
-    zero = jnp.zeros((), x.dtype)
-    init = tuple((zero, zero) for _ in sections)
-
-    def step(states, value):
-        new_states = []
-        for (b0, b1, b2, a1, a2), (z1, z2) in zip(sections, states, strict=True):
-            out = b0 * value + z1
-            new_states.append((b1 * value - a1 * out + z2, b2 * value - a2 * out))
-            value = out
-        return tuple(new_states), value
-
-    _, y = jax.lax.scan(step, init, x - first, reverse=reverse)
-    return y + first
-
-
-def _zero_phase_jax(sections, x: jax.Array, npad: int, padding: str) -> jax.Array:
-    ext = _extend_jax(x, npad, padding)
-    sections = tuple(tuple(float(c) for c in s) for s in sections)
-    forward = _run_sections_jax(sections, ext, reverse=False)
-    both = _run_sections_jax(sections, forward, reverse=True)
-    return both[npad : npad + x.shape[0]]
+# --- JAX versions (the same code on JAX arrays: traceable, differentiable) -----------------
 
 
 def cfc_filter_jax(
@@ -538,11 +540,7 @@ def cfc_filter_jax(
     for CFC 1000 at 1 MHz, giving errors of a few 1e-4 of the peak). Filter in float64, or
     resample to a coarser (still >= 10 x CFC) grid, where that matters.
     """
-    x = _check_signal_jax("cfc_filter_jax", force)
-    design = _cfc_design("cfc_filter_jax", dt, cfc, min_rate_ratio)
-    padding, pad_time = _check_padding("cfc_filter_jax", padding, pad_time)
-    npad = _pad_samples(x.shape[0], design["dt"], padding, pad_time)
-    return _zero_phase_jax(design["sos"], x, npad, padding)
+    return _cfc("cfc_filter_jax", "jax", force, dt, cfc, padding, pad_time, min_rate_ratio)
 
 
 def butterworth_filter_jax(
@@ -556,8 +554,84 @@ def butterworth_filter_jax(
     pad_time: float = DEFAULT_PAD_TIME,
 ) -> jax.Array:
     """[`butterworth_filter`][] in pure JAX (see [`cfc_filter_jax`][] for the conventions)."""
-    x = _check_signal_jax("butterworth_filter_jax", force)
-    design = _butterworth_design("butterworth_filter_jax", dt, cutoff_hz, order, cutoff_at)
-    padding, pad_time = _check_padding("butterworth_filter_jax", padding, pad_time)
-    npad = _pad_samples(x.shape[0], design["dt"], padding, pad_time)
-    return _zero_phase_jax(design["sos"], x, npad, padding)
+    return _butterworth(
+        "butterworth_filter_jax", "jax", force, dt, cutoff_hz, order, cutoff_at, padding, pad_time
+    )
+
+
+# --- the one filter-name grammar (API, study files, CLI) -------------------------------------
+
+#: The spellings the grammar accepts, as shown in messages and docs.
+FILTER_SPELLINGS = (
+    "'none'",
+    "'cfc<class>' (e.g. 'cfc1000', 'CFC 600', 'cfc_1000', 'cfc:1000', 'cfc-180')",
+    "'butterworth:<cutoff Hz>' (e.g. 'butterworth:1000', 'butterworth 1000', 'butterworth_1000', "
+    "'butterworth:1000 Hz')",
+)
+_NUMBER = r"(\d+(?:\.\d*)?(?:e[+-]?\d+)?|\.\d+(?:e[+-]?\d+)?)"
+_CFC_SPEC = re.compile(r"cfc[\s_:-]*" + _NUMBER)
+_BUTTER_SPEC = re.compile(r"butterworth[\s_:-]*" + _NUMBER + r"(?:\s*hz)?")
+
+
+def _number_text(value: float) -> str:
+    short = f"{value:g}"
+    return short if float(short) == value else repr(value)
+
+
+@dataclasses.dataclass(frozen=True)
+class FilterSpec:
+    """A parsed filter name: `kind` (`"none"`, `"cfc"`, `"butterworth"`) and `value` (the
+    class, or the cutoff in Hz; None for `"none"`). `text` is the normalised name
+    (`"none"`, `"cfc1000"`, `"butterworth:1000"`) recorded in `meta["filter"]`."""
+
+    kind: str
+    value: float | None = None
+
+    @property
+    def text(self) -> str:
+        if self.kind == "none":
+            return "none"
+        number = _number_text(float(self.value))
+        return f"cfc{number}" if self.kind == "cfc" else f"butterworth:{number}"
+
+    def function(self, dt: float, *, backend: str = "numpy", order: int = 4, **options):
+        """`force -> filtered force` for samples `dt` apart: NumPy (`backend="numpy"`) or
+        JAX (`"jax"`, differentiable); `order` and `options` as [`butterworth_filter`][] /
+        [`cfc_filter`][] (`cutoff_at` is Butterworth-only, `min_rate_ratio` CFC-only)."""
+        if self.kind == "none":
+            return lambda force: force
+        if backend not in ("numpy", "jax"):
+            raise ConfigError(f"FilterSpec.function: backend = {backend!r} must be 'numpy' or 'jax'")
+        if self.kind == "cfc":
+            f = cfc_filter if backend == "numpy" else cfc_filter_jax
+            return lambda force: f(force, dt, self.value, **options)
+        f = butterworth_filter if backend == "numpy" else butterworth_filter_jax
+        return lambda force: f(force, dt, self.value, order, **options)
+
+
+def parse_filter(text, where: str = "filter") -> FilterSpec:
+    """Parse a filter name: the one grammar of `filter_curve`, calibration studies and
+    `dsm-jax compare --filter`.
+
+    Accepted (case and surrounding blanks ignored): `"none"`; `"cfc"` followed by the class,
+    directly or after blanks, `_`, `:` or `-` (`"cfc1000"`, `"CFC 600"`, `"cfc_1000"`,
+    `"cfc:1000"`); `"butterworth"` followed the same way by the cutoff in Hz, optionally
+    ending in `Hz` (`"butterworth:1000"`, `"butterworth 1000"`, `"butterworth_1000hz"`).
+
+    **Raises:** `ConfigError` `"<where> = <text>: unknown filter ..."` listing the spellings,
+    for anything else (a missing or non-positive number included).
+    """
+    spellings = ", ".join(FILTER_SPELLINGS)
+    if not isinstance(text, str) or len(text) > 100:
+        shown = repr(text) if len(repr(text)) <= 60 else repr(text)[:60] + "..."
+        raise ConfigError(f"{where} = {shown}: unknown filter: a filter name is a string, one of {spellings}")
+    spec = text.strip().lower()
+    if spec == "none":
+        return FilterSpec("none")
+    for kind, pattern in (("cfc", _CFC_SPEC), ("butterworth", _BUTTER_SPEC)):
+        m = pattern.fullmatch(spec)
+        if m:
+            value = float(m.group(1))
+            if math.isfinite(value) and value > 0.0:
+                return FilterSpec(kind, value)
+    raise ConfigError(f"{where} = {text!r}: unknown filter: it is not one of {spellings}")

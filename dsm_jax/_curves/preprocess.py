@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import re
 import warnings
 
 import numpy as np
@@ -33,6 +32,7 @@ from .filters import (
     butterworth_filter_info,
     cfc_filter,
     cfc_filter_info,
+    parse_filter,
 )
 
 #: Values of `meta["filter"]` that mean "not filtered".
@@ -234,10 +234,6 @@ def resample(curve: ReferenceCurve, dt: float | None = None, n: int | None = Non
     return curve.replace(t=grid, force=np.interp(grid, curve.t, curve.force), meta={"resampled": record})
 
 
-_CFC_SPEC = re.compile(r"^cfc[\s_:-]*(\d+(?:\.\d*)?(?:e[+-]?\d+)?)$")
-_BUTTER_SPEC = re.compile(r"^butterworth[\s_:-]*(\d+(?:\.\d*)?(?:e[+-]?\d+)?)(?:\s*hz)?$")
-
-
 def _uniform_dt(curve: ReferenceCurve, func: str) -> float:
     steps = np.diff(curve.t)
     dt = float(np.median(steps))
@@ -265,9 +261,10 @@ def filter_curve(
 
     **Arguments:**
 
-    - `spec`: `"cfc<class>"` (SAE J211-1 / ISO 6487, e.g. `"cfc1000"`, `"CFC 600"`),
-      `"butterworth:<cutoff Hz>"` (e.g. `"butterworth:1000"`, the paper's filter with
-      `order=4`), or `"none"` (no change beyond recording `meta["filter"] = "none"` on an
+    - `spec`: a filter name in the grammar of [`parse_filter`][] (the same in study files and
+      `dsm-jax compare --filter`): `"cfc<class>"` (SAE J211-1 / ISO 6487, e.g. `"cfc1000"`,
+      `"CFC 600"`, `"cfc_1000"`, `"cfc:1000"`), `"butterworth:<cutoff Hz>"` (e.g.
+      `"butterworth:1000"`, `"butterworth 1000"`, the paper's filter with `order=4`), or `"none"` (no change beyond recording `meta["filter"] = "none"` on an
       unfiltered curve).
     - `order`: one-pass Butterworth order (ignored by CFC filters).
     - `force`: filter even though `meta["filter"]` says the curve was filtered already.
@@ -287,20 +284,10 @@ def filter_curve(
     `force=True`), non-uniform sampling, or what the filter refuses (e.g. a sampling rate
     below 10 x CFC).
     """
-    if not isinstance(spec, str):
-        raise ConfigError(
-            f"filter_curve: spec = {spec!r} must be a string: 'cfc<class>', 'butterworth:<Hz>' or 'none'"
-        )
-    given, spec = spec, spec.strip().lower()
+    parsed = parse_filter(spec, "filter_curve: spec")
     previous = curve.meta.get("filter")
-    if spec == "none":
+    if parsed.kind == "none":
         return curve.replace(meta={"filter": previous if _is_filtered(curve.meta) else "none"})
-    cfc_match, butter_match = _CFC_SPEC.match(spec), _BUTTER_SPEC.match(spec)
-    if cfc_match is None and butter_match is None:
-        raise ConfigError(
-            f"filter_curve: spec = {given!r} is not one of 'cfc<class>' (e.g. 'cfc1000'), "
-            "'butterworth:<cutoff Hz>' (e.g. 'butterworth:1000') or 'none'"
-        )
     if _is_filtered(curve.meta) and not force:
         raise ConfigError(
             f"filter_curve: {_name(curve)} is already filtered (meta['filter'] = {previous!r}); filtering "
@@ -308,15 +295,14 @@ def filter_curve(
         )
     dt = _uniform_dt(curve, "filter_curve")
     n = curve.t.size
-    if cfc_match is not None:
-        cfc = float(cfc_match.group(1))
-        name = f"cfc{cfc:g}"
+    name = parsed.text
+    if parsed.kind == "cfc":
+        cfc = parsed.value
         options = dict(padding=padding, pad_time=pad_time, min_rate_ratio=min_rate_ratio)
         filtered = cfc_filter(curve.force, dt, cfc, **options)
         info = cfc_filter_info(cfc, dt, n, **options)
     else:
-        cutoff = float(butter_match.group(1))
-        name = f"butterworth:{cutoff:g}"
+        cutoff = parsed.value
         options = dict(cutoff_at=cutoff_at, padding=padding, pad_time=pad_time)
         filtered = butterworth_filter(curve.force, dt, cutoff, order, **options)
         info = butterworth_filter_info(dt, cutoff, order, n, **options)
