@@ -106,24 +106,11 @@ class Study:
 
 
 def check_filter(name: str, where: str) -> str:
-    text = str(name).strip().lower()
-    if text == "none":
-        return text
-    if text.startswith("cfc"):
-        try:
-            ok = float(text[3:]) > 0
-        except ValueError:
-            ok = False
-    elif text.startswith("butterworth:"):
-        try:
-            ok = float(text.split(":", 1)[1]) > 0
-        except ValueError:
-            ok = False
-    else:
-        ok = False
-    if not ok:
-        raise ConfigError(f"{where} = {name!r}: unknown filter (use {_FILTERS_HELP})")
-    return text
+    """The normalised filter name (`"none"`, `"cfc1000"`, `"butterworth:1000"`): the one grammar
+    of [`parse_filter`][dsm_jax._curves.filters.parse_filter]."""
+    from .._curves.filters import parse_filter
+
+    return parse_filter(name, where).text
 
 
 def _curve(raw, where, base: Path) -> CurveSpec:
