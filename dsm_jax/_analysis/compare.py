@@ -1,5 +1,6 @@
 """Model against a reference curve: the model on the curve's own grid, the same filter, metrics."""
 
+import diffrax
 import jax.numpy as jnp
 import numpy as np
 
@@ -28,7 +29,7 @@ def model_force(model, velocity, t, shift=0.0):
     """
     tq = t - shift
     sol = solve(model, velocity, jnp.maximum(tq, 0.0))
-    ok = (sol.result._value == 0) & jnp.all(jnp.isfinite(sol.force))
+    ok = diffrax.is_successful(sol.result) & jnp.all(jnp.isfinite(sol.force))
     return jnp.where(ok, jnp.where(tq >= 0, sol.force, 0.0), jnp.nan)
 
 

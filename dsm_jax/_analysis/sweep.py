@@ -19,7 +19,7 @@ from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywi
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
 from .._physics.classify import koechlin_potapov
 from .._solver.compile import filter_jit
-from .._solver.simulate import Scenario, _check_times, estimate_duration, time_grid
+from .._solver.simulate import Scenario, _check_times, estimate_duration, failure_reasons, time_grid
 from .._solver.solve import is_uniform, solve, still_running
 from .._solver.summary import summarize
 from . import inputs as _inputs
@@ -74,7 +74,7 @@ def _one_case(model, inputs, x, ts, threshold, uniform: bool, curves: bool):
     sol = solve(model, velocity, ts, uniform=uniform)
     out = summarize(model, sol, threshold)
     out["_running"] = still_running(model, sol)
-    out["_result"] = sol.result._value
+    out["_result"] = sol.result
     out["_finite"] = jnp.all(jnp.isfinite(sol.force))
     if curves:
         out["force"] = sol.force
@@ -247,13 +247,13 @@ def evaluate_cases(
             pending = out
         parts.append(jax.tree.map(np.asarray, pending))
         bar.update(n - bar.n)
-    result = {k: np.concatenate([p[k] for p in parts])[:n] for k in parts[0]}
+    result = jax.tree.map(lambda *xs: np.concatenate(xs)[:n], *parts)
 
-    codes = result.pop("_result")
-    failed = (codes != 0) | ~result.pop("_finite")
+    outcome = result.pop("_result")
+    failed = ~np.asarray(diffrax.is_successful(outcome)) | ~result.pop("_finite")
     running = result.pop("_running")
     if np.any(failed):
-        reasons = sorted({str(diffrax.RESULTS._index_to_message[c]) for c in codes[failed] if c != 0})
+        reasons = failure_reasons(outcome, failed)
         raise SolveError(
             f"{where}the solve failed for {int(failed.sum())} of {n} cases: "
             f"{_describe(inputs, values, failed, index)}: {'; '.join(reasons) or 'non-finite force'}. Raise "

@@ -172,15 +172,29 @@ def _velocities(v: np.ndarray) -> str:
     return f"{v.size} velocities between {v.min():.6g} and {v.max():.6g} m/s"
 
 
+def failure_reasons(result: diffrax.RESULTS, failed) -> list[str]:
+    """The distinct diffrax messages (sorted) of the cases in `failed` (a mask over `result`'s batch).
+
+    Read through the public API only: [`diffrax.is_successful`][] and the message of each
+    result (`diffrax.RESULTS[item]`); successful cases add no message.
+    """
+    ok = np.asarray(diffrax.is_successful(result))
+    batched = ok.ndim > 0
+    reasons = set()
+    for i in np.flatnonzero(np.atleast_1d(failed) & ~np.atleast_1d(ok)):
+        item = jax.tree.map(lambda x, i=i: np.asarray(x[i]), result) if batched else result
+        reasons.add(diffrax.RESULTS[item])
+    return sorted(reasons)
+
+
 def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str) -> None:
-    results = np.atleast_1d(np.asarray(sol.result._value))
+    ok = np.atleast_1d(np.asarray(diffrax.is_successful(sol.result)))
     finite = np.atleast_1d(np.all(np.isfinite(np.asarray(sol.force)), axis=-1))
-    bad = (results != 0) | ~finite
+    bad = ~ok | ~finite
     if not np.any(bad):
         return
     v = _velocities(np.atleast_1d(velocities)[bad])
-    codes = set(results[bad].tolist())
-    reason = "; ".join(sorted(str(diffrax.RESULTS._index_to_message[c]) for c in codes if c != 0))
+    reason = "; ".join(failure_reasons(sol.result, bad))
     if not np.all(np.atleast_1d(finite)[bad]) and not reason:
         reason = "non-finite force (check the inputs)"
     raise SolveError(

@@ -317,7 +317,7 @@ def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, ch
 
     def one(velocity):
         sol = solve(model, velocity, ts, uniform=uniform)
-        ok = (sol.result._value == 0) & jnp.all(jnp.isfinite(sol.force))
+        ok = diffrax.is_successful(sol.result) & jnp.all(jnp.isfinite(sol.force))
         return jnp.where(ok, sol.force, jnp.nan)
 
     single = jit(one)
