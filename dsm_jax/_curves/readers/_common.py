@@ -8,6 +8,7 @@ can crash or hang a reader.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from collections.abc import Callable
@@ -112,16 +113,14 @@ def looks_numeric(line: str) -> bool:
 # --- units ---------------------------------------------------------------------------------
 
 
-def unit_factor(text: str, kind: str, where: str) -> float:
-    """Factor from `text` (a unit) to SI for `kind` ("time", "force", ...), or a ConfigError."""
+@functools.lru_cache(maxsize=4096)
+def _factor(unit: str, kind: str) -> tuple[float | None, str]:
+    """(factor to SI, '') or (None, why not) for a unit text; cached (headers repeat units)."""
     import pint
 
     from ..._io.units import registry
 
-    unit = text.strip() if isinstance(text, str) else ""
     examples = _UNIT_EXAMPLES[kind]
-    if not isinstance(text, str) or len(unit) > MAX_UNIT:
-        raise ConfigError(f"{where}: {short(text)} is not a unit (expected a {kind} unit: {examples})")
     ureg = registry()
     quantity = None
     for candidate in (unit, _UNIT_FALLBACK.get(unit.lower())):
@@ -133,17 +132,27 @@ def unit_factor(text: str, kind: str, where: str) -> float:
         except Exception:  # pint raises several kinds on unparsable text
             continue
     if quantity is None:
-        raise ConfigError(f"{where}: {text!r} is not a unit pint knows (expected a {kind} unit: {examples})")
+        return None, f"is not a unit pint knows (expected a {kind} unit: {examples})"
     try:
         value = float(quantity.to(_SI[kind]).magnitude)
     except pint.errors.DimensionalityError:
-        raise ConfigError(
-            f"{where}: {text!r} is not a {kind} unit (expected one of {examples}, or another {kind} unit)"
-        ) from None
+        return None, f"is not a {kind} unit (expected one of {examples}, or another {kind} unit)"
     except Exception:  # noqa: BLE001 - pint on odd units (offsets, overflow)
-        raise ConfigError(f"{where}: {text!r} cannot be converted to {_SI[kind]}") from None
+        return None, f"cannot be converted to {_SI[kind]}"
     if not (math.isfinite(value) and value > 0.0):
-        raise ConfigError(f"{where}: {text!r} is not a usable {kind} unit (factor {value!r} to {_SI[kind]})")
+        return None, f"is not a usable {kind} unit (factor {value!r} to {_SI[kind]})"
+    return value, ""
+
+
+def unit_factor(text: str, kind: str, where: str) -> float:
+    """Factor from `text` (a unit) to SI for `kind` ("time", "force", ...), or a ConfigError."""
+    if not isinstance(text, str) or len(text.strip()) > MAX_UNIT:
+        raise ConfigError(
+            f"{where}: {short(text)} is not a unit (expected a {kind} unit: {_UNIT_EXAMPLES[kind]})"
+        )
+    value, why = _factor(text.strip(), kind)
+    if value is None:
+        raise ConfigError(f"{where}: {text!r} {why}")
     return value
 
 
@@ -155,6 +164,7 @@ def valid_unit(text: str, kind: str) -> bool:
     return True
 
 
+@functools.lru_cache(maxsize=4096)
 def is_pint_unit(text: str) -> bool:
     from ..._io.units import registry
 

@@ -125,6 +125,8 @@ def _read(src, binout, select) -> Series:
         branch = "rcforc"
     else:
         found = [b for b in BRANCHES if b in top]
+        if not top:
+            raise ConfigError(f"{src}: the binout holds no branches at all (an empty or corrupt LSDA file)")
         if not found:
             raise ConfigError(
                 f"{src}: the binout holds no force branch ({', '.join(BRANCHES)}): it has "

@@ -127,7 +127,9 @@ def pick_interface(src: str, spec, available: list[int], titles: dict[int, str],
     number_ = None
     if isinstance(spec, int) and not isinstance(spec, bool):
         number_ = spec
-    elif isinstance(spec, str) and spec.strip().isdigit() and len(spec.strip()) < 20:
+    elif (
+        isinstance(spec, str) and spec.strip().isascii() and spec.strip().isdigit() and len(spec.strip()) < 20
+    ):
         number_ = int(spec)
     elif isinstance(spec, str):
         hits = [k for k, title in titles.items() if title.strip().lower() == spec.strip().lower()]
@@ -230,7 +232,7 @@ def read(src, lines, select):
                 tokens.append(tok)
         if not tokens:
             raise ConfigError(f"{where}: truncated line: no interface number after {word!r}")
-        if not tokens[0].isdigit() or len(tokens[0]) > 18:
+        if not (tokens[0].isascii() and tokens[0].isdigit()) or len(tokens[0]) > 18:
             raise ConfigError(
                 f"{where}: expected the interface number after {word!r}, found {short(tokens[0])}"
             )
