@@ -17,7 +17,7 @@ import numpy as np
 from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywidgets
 
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
-from .._physics.classify import koechlin_potapov
+from .._physics.classify import ClassificationInputs, _rules
 from .._solver.compile import filter_jit
 from .._solver.simulate import Scenario, _check_times, estimate_duration, failure_reasons, time_grid
 from .._solver.solve import is_uniform, solve, still_running
@@ -137,27 +137,9 @@ def classify_cases(scenario: Scenario, inputs, values) -> tuple[np.ndarray, np.n
         return model.projectile.lower_limit_velocity, model.projectile.total_mass
 
     v_ls, m_p = (np.asarray(a)[group.reshape(-1)] for a in jax.vmap(projectile)(jnp.asarray(keys)))
-    c = scenario.classification
-    soft = np.ones(velocity.shape, bool)
-    v50 = None
-    voted = False
-    if c is not None and c.has_koechlin_potapov:
-        soft &= koechlin_potapov(c.sigma_C, c.sigma_tC, c.rho, velocity) < 1.0
-        voted = True
-    if c is not None and c.has_perforation:
-        v50 = np.sqrt(2.0 * c.C_s * c.L_u * c.h**2 / m_p) / math.cos(c.beta)  # ballistic_limit, vectorised
-        energy = 0.5 * m_p * (velocity * math.cos(c.beta)) ** 2
-        soft &= ~(energy > c.C_s * c.L_u * c.h**2)
-        voted = True
-    hard_model = scenario.model.hard
-    if not voted:
-        soft[:] = not hard_model
-    valid = velocity >= v_ls
-    if hard_model and v50 is not None:
-        valid &= velocity <= v50
-    if not hard_model:
-        valid &= soft
-    return np.where(soft, "soft", "hard"), valid
+    c = scenario.classification or ClassificationInputs()
+    rules = _rules(c, scenario.model.hard, velocity, m_p, v_ls)
+    return np.where(rules.soft, "soft", "hard"), rules.valid
 
 
 def evaluate_cases(

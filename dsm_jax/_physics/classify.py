@@ -11,6 +11,8 @@ import math
 import warnings
 from dataclasses import dataclass
 
+import numpy as np
+
 from .. import _check
 from .._errors import ValidityWarning
 
@@ -56,13 +58,68 @@ class ClassificationInputs:
 
 
 def koechlin_potapov(sigma_C, sigma_tC, rho, velocity):
-    """The Koechlin-Potapov number `sigma_C/sigma_tC + rho v^2/sigma_tC` (< 1: soft)."""
+    """The Koechlin-Potapov number `sigma_C/sigma_tC + rho v^2/sigma_tC` (< 1: soft; arrays allowed)."""
     return sigma_C / sigma_tC + rho * velocity**2 / sigma_tC
 
 
 def ballistic_limit(mass, C_s, L_u, h, beta=0.0):
-    """`v_50 = sqrt(2 C_s L_u h^2 / m_p) / cos(beta)` [m/s] from the FAA penetration equation."""
-    return math.sqrt(2.0 * C_s * L_u * h**2 / mass) / math.cos(beta)
+    """`v_50 = sqrt(2 C_s L_u h^2 / m_p) / cos(beta)` [m/s] from the FAA penetration equation.
+
+    `mass` [kg] may be an array (one limit per value); `beta` [rad] is a scalar.
+    """
+    return np.sqrt(2.0 * C_s * L_u * h**2 / mass) / math.cos(beta)
+
+
+@dataclass(frozen=True)
+class _Rules:
+    """The criteria and validity flags of one or many impacts (scalars or arrays of one shape)."""
+
+    koechlin_potapov: np.ndarray | None
+    perforates: np.ndarray | None
+    v50: np.ndarray | None
+    votes: int  # number of criteria evaluated (0: the class follows the target type)
+    soft: np.ndarray
+    below_v_ls: np.ndarray
+    above_v50: np.ndarray
+    hard_on_rigid: np.ndarray
+
+    @property
+    def valid(self) -> np.ndarray:
+        return ~(self.below_v_ls | self.above_v50 | self.hard_on_rigid)
+
+
+def _rules(inputs: ClassificationInputs, hard: bool, velocity, mass, v_ls) -> _Rules:
+    """Evaluate the classification rules (NumPy, vectorised over `velocity`, `mass`, `v_ls`).
+
+    `hard`: whether the model in use is the hard (deformable-target) one.
+    """
+    velocity = np.asarray(velocity, dtype=float)
+    soft = np.ones(np.broadcast(velocity, mass, v_ls).shape, bool)
+    kp = perforates = v50 = None
+    votes = 0
+    if inputs.has_koechlin_potapov:
+        kp = koechlin_potapov(inputs.sigma_C, inputs.sigma_tC, inputs.rho, velocity)
+        soft = soft & (kp < 1.0)
+        votes += 1
+    if inputs.has_perforation:
+        v50 = ballistic_limit(mass, inputs.C_s, inputs.L_u, inputs.h, inputs.beta)
+        energy = 0.5 * mass * (velocity * math.cos(inputs.beta)) ** 2
+        perforates = energy > inputs.C_s * inputs.L_u * inputs.h**2
+        soft = soft & ~perforates
+        votes += 1
+    if not votes:
+        soft = np.full(soft.shape, not hard)
+    above = np.zeros(soft.shape, bool) if not hard or v50 is None else velocity > v50
+    return _Rules(
+        koechlin_potapov=kp,
+        perforates=perforates,
+        v50=v50,
+        votes=votes,
+        soft=soft,
+        below_v_ls=velocity < v_ls,
+        above_v50=above,
+        hard_on_rigid=np.zeros(soft.shape, bool) if hard else ~soft,
+    )
 
 
 @dataclass(frozen=True)
@@ -112,30 +169,19 @@ def classify(model, inputs: ClassificationInputs | None, velocity: float) -> Cla
     velocity = float(velocity)
     proj = model.projectile
     v_ls = float(proj.lower_limit_velocity)
-    kp = perforates = v50 = None
-    soft_votes = []
-    if inputs.has_koechlin_potapov:
-        kp = float(koechlin_potapov(inputs.sigma_C, inputs.sigma_tC, inputs.rho, velocity))
-        soft_votes.append(kp < 1.0)
-    if inputs.has_perforation:
-        m_p = float(proj.total_mass)
-        v50 = ballistic_limit(m_p, inputs.C_s, inputs.L_u, inputs.h, inputs.beta)
-        energy = 0.5 * m_p * (velocity * math.cos(inputs.beta)) ** 2
-        perforates = energy > inputs.C_s * inputs.L_u * inputs.h**2
-        soft_votes.append(not perforates)
-    if soft_votes:
-        impact = "soft" if all(soft_votes) else "hard"
-        basis = "criteria" if len(soft_votes) == 2 else "partial criteria"
-    else:
-        impact = "hard" if model.hard else "soft"
-        basis = "target type"
+    rules = _rules(inputs, model.hard, velocity, float(proj.total_mass), v_ls)
+    kp = None if rules.koechlin_potapov is None else float(rules.koechlin_potapov)
+    perforates = None if rules.perforates is None else bool(rules.perforates)
+    v50 = None if rules.v50 is None else float(rules.v50)
+    impact = "soft" if rules.soft else "hard"
+    basis = {0: "target type", 1: "partial criteria", 2: "criteria"}[rules.votes]
     used = "hard" if model.hard else "soft"
     reasons = []
-    if velocity < v_ls:
+    if rules.below_v_ls:
         reasons.append(f"v_i = {velocity:.4g} m/s is below the lower limit velocity v_ls = {v_ls:.4g} m/s")
-    if used == "hard" and v50 is not None and velocity > v50:
+    if rules.above_v50:
         reasons.append(f"v_i = {velocity:.4g} m/s is above the ballistic limit v_50 = {v50:.4g} m/s")
-    if used == "soft" and impact == "hard":
+    if rules.hard_on_rigid:
         reasons.append("the criteria classify the impact as hard, but the target is rigid (soft model)")
     return Classification(
         velocity=velocity,
