@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import dsm_jax
-from dsm_jax._solver.solve import in_chunks
+from dsm_jax._solver.batch import in_chunks
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 

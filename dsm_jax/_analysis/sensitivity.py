@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._errors import ConfigError
+from .._solver.batch import in_chunks
 from .._solver.compile import filter_jit
 from .._solver.simulate import Scenario, time_grid
 from .._solver.solve import solve
@@ -197,18 +198,11 @@ def _run(scenario: Scenario, names, velocities: np.ndarray, ts, threshold, rtol,
     dtype = model.projectile.length.dtype
     jts = jnp.asarray(ts, dtype=dtype)
     thr = jnp.asarray(0.0 if threshold is None else threshold, dtype=dtype)
-    n = velocities.size
-    pad = (-n) % chunk if n > chunk else 0
-    xs = np.concatenate([x, np.repeat(x[-1:], pad, axis=0)])
-    vs = np.concatenate([velocities, np.repeat(velocities[-1:], pad)])
-    size = min(n, chunk)
-    parts = [
-        fn(tuned, jnp.asarray(xs[i : i + size], dtype), jnp.asarray(vs[i : i + size], dtype), jts, thr)
-        for i in range(0, n + pad, size)
-    ]
+    xs = (x.astype(dtype), velocities.astype(dtype))
+    out = in_chunks(lambda b: fn(tuned, b[0], b[1], jts, thr), xs, chunk, host=True)
     outputs = _output_names(model, threshold is not None)
-    y = np.concatenate([np.stack([p[0][o] for o in outputs], axis=-1) for p in parts])[:n]
-    jac = np.concatenate([np.stack([p[1][o] for o in outputs], axis=-2) for p in parts])[:n]
+    y = np.stack([out[0][o] for o in outputs], axis=-1)
+    jac = np.stack([out[1][o] for o in outputs], axis=-2)
     for k, out in enumerate(outputs):
         if out in NOT_DIFFERENTIABLE:
             jac[:, k, :] = np.nan

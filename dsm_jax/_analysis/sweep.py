@@ -18,6 +18,7 @@ from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywi
 
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
 from .._physics.classify import ClassificationInputs, _rules
+from .._solver.batch import in_chunks
 from .._solver.compile import filter_jit
 from .._solver.simulate import Scenario, _check_times, estimate_duration, failure_reasons, time_grid
 from .._solver.solve import is_uniform, solve, still_running
@@ -210,26 +211,19 @@ def evaluate_cases(
     chunk = min(chunk, n_dev * math.ceil(2 ** math.ceil(math.log2(n)) / n_dev))
     dtype = model.projectile.length.dtype
     xs = np.concatenate([values, velocity[:, None]], axis=1).astype(dtype)
-    xs = np.concatenate([xs, np.repeat(xs[-1:], (-n) % chunk, axis=0)])
     program = _program(inputs, is_uniform(ts), bool(curves))
     ts_j = jnp.asarray(ts, dtype=dtype)
     threshold_j = None if threshold is None else jnp.asarray(threshold, dtype=dtype)
-    parts = []
     with tqdm(total=n, disable=not progress, unit="case", desc="sweep", smoothing=0.1) as bar:
-        pending = None
-        for start in range(0, xs.shape[0], chunk):
-            block = jnp.asarray(xs[start : start + chunk])
-            if sharding is not None:
-                block = jax.device_put(block, sharding)
-            # Dispatch the next chunk before copying the previous one out: the device keeps busy.
-            out = program(model, block, ts_j, threshold_j)
-            if pending is not None:
-                parts.append(jax.tree.map(np.asarray, pending))
-                bar.update(min(chunk, n - bar.n))
-            pending = out
-        parts.append(jax.tree.map(np.asarray, pending))
-        bar.update(n - bar.n)
-    result = jax.tree.map(lambda *xs: np.concatenate(xs)[:n], *parts)
+        result = in_chunks(
+            lambda block: program(model, block, ts_j, threshold_j),
+            xs,
+            chunk,
+            ragged=False,
+            sharding=sharding,
+            host=True,
+            on_chunk=bar.update,
+        )
 
     outcome = result.pop("_result")
     failed = ~np.asarray(diffrax.is_successful(outcome)) | ~result.pop("_finite")

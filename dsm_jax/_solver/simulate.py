@@ -15,8 +15,9 @@ from .. import _check
 from .._errors import ConfigError, DurationWarning, SolveError
 from .._physics.classify import ClassificationInputs, classify, warn_if_invalid
 from .._physics.model import DroneStrikeModel
+from .batch import in_chunks
 from .compile import filter_jit
-from .solve import ImpactSolution, in_chunks, is_uniform, solve, still_running
+from .solve import ImpactSolution, is_uniform, solve, still_running
 
 #: Velocities solved per compiled call in a batch (bounds memory; one program for any n).
 CHUNK = 1024

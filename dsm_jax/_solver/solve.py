@@ -13,6 +13,7 @@ import numpy as np
 
 from .._physics import contact
 from .._physics.model import DroneStrikeModel
+from .batch import in_chunks
 from .compile import jit
 from .integrate import integrate
 
@@ -283,21 +284,6 @@ def is_uniform(ts: np.ndarray) -> bool:
     """Whether the grid is evenly spaced to rounding."""
     steps = np.diff(ts)
     return bool(np.all(np.abs(steps - steps.mean()) <= 1e-9 * steps.mean()))
-
-
-def in_chunks(fn, velocity, chunk: int):
-    """`fn` (vmapped over velocities) applied chunk by chunk, the last chunk padded.
-
-    Every chunk has the same shape, so one compiled program serves any batch size, and
-    memory stays bounded by the chunk.
-    """
-    n = velocity.shape[0]
-    if n <= chunk:
-        return fn(velocity)
-    pad = (-n) % chunk
-    padded = jnp.concatenate([velocity, jnp.full((pad,), velocity[-1])])
-    parts = [fn(padded[i : i + chunk]) for i in range(0, n + pad, chunk)]
-    return jax.tree.map(lambda *xs: jnp.concatenate(xs)[:n], *parts)
 
 
 def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, chunk: int = 1024):

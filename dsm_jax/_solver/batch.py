@@ -1,0 +1,58 @@
+"""The one batching loop: a `vmap`ped function applied chunk by chunk, the last chunk padded.
+
+Every chunk has the same shape, so one compiled program serves any batch size, and memory
+stays bounded by the chunk. Used by [`simulate`][dsm_jax.simulate] (velocities),
+[`evaluate_cases`][] (sweep cases, sharded over devices, with a progress bar) and the local
+sensitivities (velocities and input values).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+def in_chunks(fn, xs, chunk: int, *, ragged: bool = True, sharding=None, host: bool = False, on_chunk=None):
+    """`fn` (vmapped over the leading axis) applied to `xs` chunk by chunk.
+
+    - `xs`: an array or a pytree of arrays sharing their leading (case) axis of size `n`;
+      `fn` gets one chunk of the same structure.
+    - `chunk`: cases per call; the last chunk is padded by repeating the last case and the
+      padding is cut from the result.
+    - `ragged`: a batch of at most `chunk` cases is passed as is (one call, no padding);
+      `False` pads it to `chunk` too (so that one program serves every small batch).
+    - `sharding`: where to place each chunk (`jax.device_put`) before the call, or `None`.
+    - `host`: copy each chunk's result to NumPy once the next chunk is dispatched (the
+      device keeps busy, device memory stays bounded) and return NumPy arrays.
+    - `on_chunk`: called with the number of real (unpadded) cases of each finished chunk.
+    """
+    xs = jax.tree.map(jnp.asarray, xs)
+    n = jax.tree.leaves(xs)[0].shape[0]
+    if ragged and n <= chunk:
+        chunk = n
+    pad = (-n) % chunk
+    if pad:
+        xs = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), xs)
+    concatenate = np.concatenate if host else jnp.concatenate
+    parts = []
+    pending = None
+    done = 0
+
+    def finish(out):
+        nonlocal done
+        parts.append(jax.tree.map(np.asarray, out) if host else out)
+        if on_chunk is not None:
+            on_chunk(min(chunk, n - done))
+        done += min(chunk, n - done)
+
+    for start in range(0, n + pad, chunk):
+        block = jax.tree.map(lambda x, s=start: x[s : s + chunk], xs)
+        if sharding is not None:
+            block = jax.device_put(block, sharding)
+        out = fn(block)
+        if pending is not None:
+            finish(pending)
+        pending = out
+    finish(pending)
+    if len(parts) == 1 and not pad and not host:  # (host: writable copies, as np.concatenate gives)
+        return parts[0]
+    return jax.tree.map(lambda *ps: concatenate(ps)[:n], *parts)
