@@ -265,6 +265,8 @@ def global_sensitivity(
     threshold: float | None = None,
     chunk: int = 1024,
     progress: bool = False,
+    backend: str = "local",
+    address: str | None = None,
 ) -> GlobalSensitivity:
     """Sobol indices of every summary output, evaluated in the batched path.
 
@@ -276,6 +278,8 @@ def global_sensitivity(
     - `seed`: of the scrambled Sobol sequence and of the bootstrap.
     - `bootstrap`, `level`: resamples and level of the confidence intervals.
     - `ts`, `threshold`, `chunk`, `progress`: as for `evaluate_cases`.
+    - `backend`: `"local"` (`evaluate_cases`) or `"ray"` (the chunks as tasks on a Ray
+      cluster at `address`, default a local instance on 127.0.0.1: see `dsm_jax.run_sweep`).
 
     **Returns:** a [`GlobalSensitivity`][]. Outputs that are constant over the sample
     (e.g. `max_deflection_m` on a rigid target) get NaN indices and a note.
@@ -283,8 +287,9 @@ def global_sensitivity(
     **Raises:** `ConfigError` before any solve: unknown input, a sampled value breaking the
     input's rule (e.g. a normal reaching below 0 for `k_e`). Warns `SampleSizeWarning`.
     """
-    from .sweep import evaluate_cases
+    from . import distributed
 
+    distributed.check_backend(backend)
     names = list(distributions)
     inputs = [_inputs.resolve(name, scenario.model, "distributions") for name in names]
     dists = tuple(distributions[n] for n in names)
@@ -296,7 +301,10 @@ def global_sensitivity(
         _inputs.check_values(
             inp, x[:, j], scenario.model, field=f"{inp.name} (sampled from {dists[j].describe()})"
         )
-    out = evaluate_cases(scenario, names, x, ts=ts, threshold=threshold, chunk=chunk, progress=progress)
+    extra = {"address": address} if backend == "ray" else {}
+    out = distributed.evaluate(
+        backend, scenario, names, x, ts=ts, threshold=threshold, chunk=chunk, progress=progress, **extra
+    )
     indices, notes = {}, {}
     for key, y in out.items():
         if key in ("impact", "valid", "force", "ts") or np.asarray(y).dtype.kind != "f":

@@ -59,6 +59,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("study", help="sweep study file (TOML, [sweep] table)")
     p.add_argument("--output", help="output file, .csv or .npz (default: the study's output)")
     p.add_argument("--shard", metavar="I/N", help="run only shard I (from 0) of N; merge with sweep-merge")
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run the chunks as tasks on a Ray cluster at ADDRESS (auto, host:6379, ray://host:10001); "
+        'without ADDRESS a local Ray instance on 127.0.0.1 (pip install "dsm-jax[ray]")',
+    )
     p.add_argument("--plot", metavar="FILE.png", help="load envelope: peak force against velocity")
     p.add_argument("--heatmap", metavar="FILE.png", help="peak force over the first two varied inputs")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")

@@ -29,6 +29,10 @@ def run(args) -> int:
     from .._io.sweep_study import check_output, load_sweep, parse_shard, run_sweep, shard_path, write_table
 
     study = load_sweep(args.study)
+    if args.ray is not None:
+        from .._analysis.distributed import import_ray
+
+        import_ray()  # the ConfigError naming the extra, before any solve
     shard = None if args.shard is None else parse_shard(args.shard)
     output = Path(args.output) if args.output else study.output
     if output is None:
@@ -48,7 +52,12 @@ def run(args) -> int:
     start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        table = run_sweep(study, shard, progress=study.n_cases > study.chunk)
+        if args.ray is None:
+            table = run_sweep(study, shard, progress=study.n_cases > study.chunk)
+        else:
+            table = run_sweep(
+                study, shard, progress=study.n_cases > study.chunk, backend="ray", address=args.ray or None
+            )
     print_warnings(caught)
     write_table(table, output)
     n = table["case_index"].size

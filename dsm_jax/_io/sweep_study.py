@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .._analysis import inputs as _inputs
-from .._analysis.sweep import evaluate_cases, study_grid
+from .._analysis.sweep import study_grid
 from .._errors import ConfigError
 from .._solver.simulate import Scenario
 from .._solver.summary import OUTPUTS
@@ -304,12 +304,38 @@ def study_times(study: SweepStudy) -> np.ndarray:
     return np.linspace(0.0, duration, int(np.ceil(duration / spacing - 1e-9)) + 1)
 
 
-def run_sweep(study: SweepStudy, shard=None, *, progress: bool = False) -> dict[str, np.ndarray]:
+def run_sweep(
+    study: SweepStudy,
+    shard=None,
+    *,
+    progress: bool = False,
+    backend: str = "local",
+    address: str | None = None,
+    **ray_options,
+) -> dict[str, np.ndarray]:
     """Evaluate a study (or one shard of it) into a table of columns (numpy arrays).
 
     Columns: `case_index`, `case`, the inputs with units in their names (`velocity_m_s`
     always), the summary outputs, `impact`, `valid`; with `curves`, also `ts` and `force`.
+    `backend = "ray"` runs the chunks as tasks on a Ray cluster (`address`: see
+    `dsm_jax._analysis.distributed.connect`; default a local instance on 127.0.0.1), with the
+    same table as the local run; `ray_options` go to `evaluate_cases_ray` (`chunks_per_task`,
+    `max_retries`, `cache_dir`).
     """
+    from .._analysis import distributed
+
+    distributed.check_backend(backend)
+    if ray_options and backend != "ray":
+        raise ConfigError(f"{sorted(ray_options)}: options of backend = 'ray' only")
+    if backend == "ray":
+        with distributed.connect(address, cache_dir=ray_options.get("cache_dir")):
+            return _run_sweep(study, shard, progress, backend, address, ray_options)
+    return _run_sweep(study, shard, progress, backend, address, ray_options)
+
+
+def _run_sweep(study, shard, progress, backend, address, ray_options) -> dict[str, np.ndarray]:
+    from .._analysis import distributed
+
     ts = study_times(study)
     curves = (
         study.curves if study.curves is not None else bool(study.output and study.output.suffix == ".npz")
@@ -323,7 +349,8 @@ def run_sweep(study: SweepStudy, shard=None, *, progress: bool = False) -> dict[
         if mine.size == 0:
             continue
         values = study.values[mine - k * rows]
-        out = evaluate_cases(
+        out = distributed.evaluate(
+            backend,
             sc.replace(name=label),
             study.names,
             values,
@@ -333,6 +360,7 @@ def run_sweep(study: SweepStudy, shard=None, *, progress: bool = False) -> dict[
             curves=curves,
             progress=progress,
             index=mine,
+            **({"address": address, **ray_options} if backend == "ray" else {}),
         )
         table = {"case_index": mine, "case": np.full(mine.size, label)}
         for j, inp in enumerate(first):
