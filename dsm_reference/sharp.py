@@ -194,7 +194,6 @@ class _Body:
         self.slot = -1  # state index of the overlap; the velocity follows
         self.phase, self.p_max = "E", 0.0
         self.r_lower0 = 0.0  # velocity of the lower body at contact (0 for the target)
-        self.sep_rate = math.nan  # overlap rate at the last separation
 
 
 def _terminal(fun, direction):
@@ -240,8 +239,9 @@ def sharp_simulate(
     below), "component_overlap" [m] and "component_velocity" [m/s] (n_comp, len(ts);
     elastic-plastic bodies after contact, velocity relative to the target surface; nan
     otherwise); lists per component "t0", "V" (nan if never reached), "peak_force"
-    [N], "restitution" (rebound over contact velocity; nan if not separated at
-    ts[-1]; a half-sine gives its implied ``2 t_f sqrt(k_e/m)/pi - 1`` once ended),
+    [N], "restitution" (minus the overlap rate at ts[-1] over the one at contact, for a
+    body separated at ts[-1], else nan: the rebound of a body that later met nothing
+    more; a half-sine gives its implied ``2 t_f sqrt(k_e/m)/pi - 1`` once ended),
     "flattening" [m] (``p_max - F_env(p_max)/k_u``; nan for half-sine); "t_crush_end"
     (nan if after ts[-1]); "nfev" (total right-hand side evaluations over all pieces).
     """
@@ -489,7 +489,7 @@ def sharp_simulate(
         elif kind == "reload":
             b.phase = "P" if b.p_max >= b.law.p_y else "E"
         elif kind == "separate":
-            b.phase, b.sep_rate = "F", float(rate_of(b, z))
+            b.phase = "F"
         elif kind == "recontact":
             b.phase = "U"
 
@@ -706,7 +706,7 @@ def sharp_simulate(
         flattening[b.index] = b.law.separation(p_max)
         approach = V[b.index] - b.r_lower0
         if b.phase == "F" and approach > 0.0:
-            restitution[b.index] = -b.sep_rate / approach
+            restitution[b.index] = -float(rate_of(b, z)) / approach
 
     return {
         "force": force,

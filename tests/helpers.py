@@ -1,7 +1,7 @@
 """Shared builders for the tests: the substitute structure and the bridge to the sharp reference.
 
 `case_from_model` turns a `DroneStrikeModel` into the plain dict of
-`sharp_reference.sharp_simulate`, so that every comparison runs the *same* inputs through
+`dsm_reference.sharp.sharp_simulate`, so that every comparison runs the *same* inputs through
 the smoothed JAX model and the independent event-based scipy model.
 """
 
@@ -156,22 +156,32 @@ def _structure_to_case(structure):
 
 
 def case_from_model(model) -> dict:
-    """The sharp-reference dict (sharp_reference.sharp_simulate) of a DroneStrikeModel."""
+    """The sharp-reference dict (dsm_reference.sharp.sharp_simulate) of a DroneStrikeModel."""
     proj = model.projectile
     structure = proj.structure
     segments, table = _structure_to_case(structure)
     comp = proj.components
     offsets = np.asarray(comp.offsets(model.x_plas), dtype=float)
-    components = [
-        dict(
+    components = []
+    for i in range(comp.count):
+        c = dict(
             start=float(comp.start[i]),
+            length=float(comp.end[i] - comp.start[i]),
             plastic_offset=float(offsets[i]),
             mass=float(comp.mass[i]),
             stiffness=float(comp.stiffness[i]),
             duration=float(comp.duration[i]),
+            contact=comp.contact[i],
+            stacks_on=None if comp.base[i] < 0 else comp.base[i],
         )
-        for i in range(comp.count)
-    ]
+        if comp.contact[i] == "elastic-plastic":
+            c.update(
+                yield_force=float(comp.yield_force[i]),
+                hardening=float(comp.hardening[i]),
+                unloading_stiffness=float(comp.unloading_stiffness[i]),
+                hardening_exponent=float(comp.exponent[i]),
+            )
+        components.append(c)
     tgt = model.target
     if model.hard:
         target = dict(
@@ -193,6 +203,8 @@ def case_from_model(model) -> dict:
         target_load=model.target_load,
         mass_scale=float(structure.mass_scale),
         burst_scale=float(structure.burst_scale),
+        stacking=model.stacking,
+        stack_hardening=float(model.stack_hardening),
     )
     if table is not None:
         case["table"] = table

@@ -163,7 +163,7 @@ def test_velocity_sweep_equals_local_cases(scenario, local, tmp_path):
 @pytest.mark.parametrize(
     "inputs, match",
     [
-        (["k_e", "stiffness"], "unknown input"),
+        (["k_e", "stifness"], "unknown input"),
         (["k_e", "k_e"], "named twice"),
         (["m_t"], "rigid"),
         ([], "at least one"),

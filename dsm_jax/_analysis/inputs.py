@@ -124,7 +124,7 @@ def _where(inp: Input):
         "t_f": lambda m: m.projectile.components.duration,
         "yield_force": lambda m: m.projectile.components.yield_force,
         "hardening": lambda m: m.projectile.components.hardening,
-        "unloading_stiffness": lambda m: m.projectile.components.unloading,
+        "unloading_stiffness": lambda m: m.projectile.components.unloading_stiffness,
         "hardening_exponent": lambda m: m.projectile.components.exponent,
         "stack_hardening": lambda m: m.stack_hardening,
         "mass": lambda m: m.projectile.components.mass,
@@ -166,6 +166,19 @@ def apply(model: DroneStrikeModel, velocity, inputs, values):
                 model,
                 (comp.start.at[inp.index].add(shift), comp.end.at[inp.index].add(shift)),
             )
+        elif q == "unloading_stiffness":
+            # The components set get a k_u of their own (no longer their stiffness).
+            comp = model.projectile.components
+            mask = _law_mask(model, inp) if inp.index is None else np.arange(comp.count) == inp.index
+            x = jnp.asarray(x, dtype=comp.unloading.dtype)
+            new = dataclasses.replace(
+                comp,
+                unloading=jnp.where(jnp.asarray(mask), x, comp.unloading_stiffness),
+                unloading_follows=tuple(
+                    bool(f and not s) for f, s in zip(comp.unloading_follows, mask, strict=True)
+                ),
+            )
+            model = eqx.tree_at(lambda m: m.projectile.components, model, new)
         else:
             where = _where(inp)
             old = where(model)

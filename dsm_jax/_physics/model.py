@@ -34,6 +34,10 @@ RELATIVE_VELOCITY = ("variable", "constant")
 TARGET_LOAD = ("full", "aim_only")
 ADJOINTS = ("reverse", "checkpoint", "forward")
 STACKING = ("offset", "geometric")
+#: Weight of the elastic-plastic bodies' states in the error norm: unweighted, the re-contact of
+#: a body pushed back onto the target by the one behind it is mistimed (1 % of peak on the
+#: substitute at 100 m/s, 0.08 % weighted 10x, for about 45 % more steps).
+BODY_WEIGHT = 10.0
 
 
 class DroneStrikeModel(eqx.Module):
@@ -196,7 +200,11 @@ class DroneStrikeModel(eqx.Module):
         n = self.n_components
         n_contact = 2 * n if self.hard else n
         return jnp.concatenate(
-            [jnp.ones(self._n_motion + 3 * self.n_bodies), jnp.full((n_contact,), self.contact_weight)]
+            [
+                jnp.ones(self._n_motion),
+                jnp.full((3 * self.n_bodies,), BODY_WEIGHT),
+                jnp.full((n_contact,), self.contact_weight),
+            ]
         )
 
     def initial_state(self, velocity):
@@ -254,7 +262,13 @@ class DroneStrikeModel(eqx.Module):
             series = series.at[j].set(True)
         factor = jnp.where(series, 0.5, 1.0)
         hardening = comp.hardening * jnp.where(series, 0.5 * self.stack_hardening, 1.0)
-        laws = (comp.stiffness * factor, comp.yield_force, hardening, comp.unloading * factor, comp.exponent)
+        laws = (
+            comp.stiffness * factor,
+            comp.yield_force,
+            hardening,
+            comp.unloading_stiffness * factor,
+            comp.exponent,
+        )
         return tuple(x[idx] for x in laws)
 
     def body_forces(self, p, d):
@@ -281,9 +295,12 @@ class DroneStrikeModel(eqx.Module):
         mass = comp.mass[jnp.asarray(comp.elastic_plastic, dtype=int)]
         dp = r - base_r
         dr = (1.0 - hit_b) * dv + hit_b * ((behind - F) / mass - frame)
-        width = self.smoothing * self.projectile.length
         # d follows the unloading (dp < 0) and returns to 0 on re-loading; it stays 0 while
-        # the body is loaded on its envelope (d = 0, dp > 0).
+        # the body is loaded on its envelope (d = 0, dp > 0). The switch is smoothed over a
+        # share of the elastic overlap F_y / k_el: re-loading (a body pushed back onto the
+        # target by the one behind it) is sensitive to overlaps of that size.
+        stiffness, yield_force = self.body_laws()[:2]
+        width = self.smoothing * yield_force / stiffness
         loaded = 1.0 - smooth_step(d - 0.5 * width, width)
         dd = -dp + jnp.maximum(dp, 0.0) * loaded
         return dp, dr, dd

@@ -147,7 +147,9 @@ class Components(eqx.Module):
     elastic-plastic parameters (`yield_force`, `hardening`, `unloading`, `exponent`) hold
     neutral values for half-sine components, which do not use them. `stacks` marks components
     that land on a flattened one; `override` marks those whose `plastic_offset` replaces
-    `x_plas`; `base` is the index of the component each one `stacks_on` (-1: none).
+    `x_plas`; `base` is the index of the component each one `stacks_on` (-1: none);
+    `unloading_follows` marks those without an `unloading_stiffness` of their own, whose
+    `k_u` is their (possibly calibrated) `stiffness`.
     """
 
     start: jnp.ndarray
@@ -164,6 +166,7 @@ class Components(eqx.Module):
     stacks_on: tuple[str | None, ...] = eqx.field(static=True)
     override: tuple[bool, ...] = eqx.field(static=True)
     contact: tuple[str, ...] = eqx.field(static=True, default=())
+    unloading_follows: tuple[bool, ...] = eqx.field(static=True, default=())
 
     @property
     def count(self) -> int:
@@ -177,6 +180,12 @@ class Components(eqx.Module):
     def elastic_plastic(self) -> tuple[int, ...]:
         """Indices of the components with the elastic-plastic contact law."""
         return tuple(i for i, c in enumerate(self.contact) if c == "elastic-plastic")
+
+    @property
+    def unloading_stiffness(self) -> jnp.ndarray:
+        """`k_u` [N/m] of each component: its own, or its `stiffness` where it has none."""
+        follows = jnp.asarray(self.unloading_follows, dtype=bool).reshape(self.count)
+        return jnp.where(follows, self.stiffness, self.unloading)
 
     @property
     def half_sine(self) -> jnp.ndarray:
@@ -200,7 +209,7 @@ class Components(eqx.Module):
         9.1 (for `n != 1`, that of the linear hardening `k_p`: an estimate).
         """
         phases = contact.pulse_phases(
-            velocity, self.mass, self.stiffness, self.yield_force, self.hardening, self.unloading
+            velocity, self.mass, self.stiffness, self.yield_force, self.hardening, self.unloading_stiffness
         )
         return jnp.where(self.half_sine, self.duration, phases[2])
 
@@ -393,6 +402,7 @@ def _components(length, components: Sequence[Component]) -> Components:
         stacks_on=tuple(c.stacks_on for c in components),
         override=tuple(c.plastic_offset is not None for c in components),
         contact=tuple(c.contact for c in components),
+        unloading_follows=tuple(c.unloading_stiffness is None for c in components),
     )
 
 
