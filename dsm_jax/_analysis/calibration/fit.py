@@ -24,6 +24,7 @@ from ..._curves.curve import ReferenceCurve
 from ..._errors import ConfigError
 from ..._io.calibration_study import PARAMETERS, CurveSpec, Study, load_study
 from ..._io.config import load_config, preset
+from ..._quantities import CONTACT_LAW_OF, PER_COMPONENT
 from ..compare import jax_filter, model_force
 from ..inputs import Input, apply, resolve
 from . import optimise as _optimise
@@ -44,13 +45,15 @@ class Slot:
     index: int | None = None
 
 
-def _slots(study: Study, components: tuple[str, ...], hard: bool) -> tuple[Slot, ...]:
+def _slots(
+    study: Study, components: tuple[str, ...], contact: tuple[str, ...], hard: bool
+) -> tuple[Slot, ...]:
     slots = []
     for p in study.parameters:
         if p.fixed:
             continue
         base = dict(name=p.name, lower=p.lower, upper=p.upper, log=p.log, initial=p.initial)
-        if p.name in ("k_e", "t_f"):
+        if p.name in PER_COMPONENT:
             if not components:
                 raise ConfigError(f"parameters.{p.name}: the model has no components to fit it on")
             if p.component is not None:
@@ -62,7 +65,12 @@ def _slots(study: Study, components: tuple[str, ...], hard: bool) -> tuple[Slot,
                 i = components.index(p.component)
                 slots.append(Slot(f"{p.name}[{p.component}]", index=i, **base))
             elif p.per_component:
-                slots += [Slot(f"{p.name}[{c}]", index=i, **base) for i, c in enumerate(components)]
+                law = CONTACT_LAW_OF.get(p.name)
+                slots += [
+                    Slot(f"{p.name}[{c}]", index=i, **base)
+                    for i, c in enumerate(components)
+                    if law is None or contact[i] == law
+                ]
             else:
                 slots.append(Slot(p.name, **base))
         elif p.name in ("k_t", "c_t", "m_t") and not hard:
@@ -286,13 +294,14 @@ def _build_problem(study: Study):
         groups.setdefault((key, curve.t.size, round(curve.dt, 15), spec.filter), []).append(i)
     hard = {sc.model.hard for sc in scenarios.values()}
     names = {sc.model.projectile.components.names for sc in scenarios.values()}
-    if len(names) > 1 and any(
-        p.name in ("k_e", "t_f") and (p.component or p.per_component) for p in study.parameters
+    contact = {sc.model.projectile.components.contact for sc in scenarios.values()}
+    if (len(names) > 1 or len(contact) > 1) and any(
+        p.name in PER_COMPONENT and (p.component or p.per_component) for p in study.parameters
     ):
         raise ConfigError(
-            "parameters: per-component k_e/t_f need every curve's model to have the same components"
+            "parameters: per-component parameters need every curve's model to have the same components"
         )
-    slots = _slots(study, next(iter(names)), all(hard))
+    slots = _slots(study, next(iter(names)), next(iter(contact)), all(hard))
     n_curves = len(curves)
     models, ts, data, scale, vel, fixed, idx, filters = [], [], [], [], [], [], [], []
     for (key, _, _dt, filt), indices in groups.items():
@@ -463,8 +472,9 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     restitution = {}
     for model in fitted.values():
         comp = model.projectile.components
+        implied = np.asarray(comp.restitution())
         restitution.update(
-            {n: float(e) for n, e in zip(comp.names, np.asarray(comp.restitution()), strict=True)}
+            {n: float(implied[i]) for i, n in enumerate(comp.names) if comp.contact[i] == "half-sine"}
         )
     for name, e in restitution.items():
         if not 0.0 <= e <= 1.0:
