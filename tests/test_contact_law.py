@@ -240,9 +240,7 @@ def _outputs(model, names, x, velocity, ts):
     sol = dsm_jax.solve(m, v, ts)
     if model.hard:
         # Against a moving target the end velocities (restitution) depend on its phase.
-        return jnp.stack(
-            [sol.flattening[0], sol.flattening[1], sol.contact_velocity[1], sol.target_displacement[-1]]
-        )
+        return jnp.stack([sol.flattening[0], sol.flattening[1], sol.contact_velocity[1]])
     return jnp.stack([sol.flattening[0], sol.flattening[1], sol.contact_time[1], sol.restitution[0]])
 
 
