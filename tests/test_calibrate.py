@@ -254,14 +254,19 @@ def test_fixed_stiffness_leaves_duration_to_fit(study_dir):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="model-form error: the virtual-test motor pulse is elastic-plastic (linear rise, sharp "
-    "unloading) and the second motor gives a double peak; the best DSM fit reaches R^2 = 0.83 "
-    "(calibration/README.md)",
-)
-def test_virtual_substitute_curve_reaches_r2_09():
-    """The calibration issue's target on the substitute-structure virtual test (every DSM
-    parameter of the case free): R^2 >= 0.9. Not met; strict, so a change that meets it shows."""
-    result = dsm_jax.calibrate(ROOT / "calibration" / "substitute_per_motor.toml")
-    assert result.curves[0]["r2"] >= 0.9
+def test_virtual_motor_curves_reach_r2_099_with_the_contact_law():
+    """Issue 13: with the elastic-plastic contact law (MODEL.md 9.1) the single-motor virtual
+    curves at 80/100/120 m/s reach R^2 >= 0.99 in one joint fit from the study's generic start
+    (the half-sine reaches 0.89-0.90: calibration/README.md)."""
+    result = dsm_jax.calibrate(ROOT / "calibration" / "motor_elastic_plastic.toml")
+    assert [c["r2"] >= 0.99 for c in result.curves] == [True, True, True]
+
+
+@pytest.mark.slow
+def test_virtual_substitute_curves_reach_r2_097_jointly_with_geometric_stacking():
+    """Issue 13: the substitute structure's rigid-target curves (90/100/107.4 m/s) reach
+    R^2 >= 0.97 each in one joint fit with elastic-plastic motors stacked geometrically (the
+    motor law from the single-motor study; the half-sine's joint fit reaches 0.69-0.78, and its
+    R^2 >= 0.9 on one curve was never met: the strict xfail this replaces)."""
+    result = dsm_jax.calibrate(ROOT / "calibration" / "substitute_ep_joint.toml")
+    assert [c["r2"] >= 0.97 for c in result.curves] == [True, True, True]
