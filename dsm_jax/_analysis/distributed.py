@@ -5,8 +5,9 @@ last one padded with copies of the last case, as the local run pads it), sends e
 Ray task that runs `evaluate_cases` on exactly that chunk, and puts the results back in
 case order: the outputs equal those of a local run bit for bit on the same hardware. Each
 worker process compiles the batch program once (the program is cached per process) and
-stores it in JAX's persistent compilation cache, so that workers sharing a disk, and
-restarted workers, load it instead of compiling again.
+stores it in JAX's persistent compilation cache (dsm-jax's one cache setting,
+`DSM_JAX_CACHE_DIR`: dsm_jax/_precision.py), so that workers sharing a disk, and restarted
+workers, load it instead of compiling again.
 
 A task whose worker dies is re-run by Ray (`max_retries`), and one that raises an
 unexpected exception too (`retry_exceptions`); a re-run is reported (`RetriedWarning`,
@@ -22,16 +23,11 @@ import contextlib
 import math
 import os
 import warnings
-from pathlib import Path
 
 import numpy as np
 
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
 from . import inputs as _inputs
-
-#: Default persistent compilation cache of the workers (on each worker's own disk unless
-#: given a shared path, e.g. on the cluster's shared file system).
-DEFAULT_CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "dsm-jax" / "jax-cache"
 
 
 class RetriedWarning(UserWarning):
@@ -57,13 +53,13 @@ def connect(address: str | None = None, *, num_cpus: int | None = None, cache_di
     `address` (`"auto"`, `"ray://host:10001"`, `"host:6379"`), or, without an address, starts
     a local Ray instance bound to 127.0.0.1 (no dashboard) with `num_cpus` workers (default:
     all cores) and shuts it down at the end of the block. `cache_dir` is given to the
-    workers through the `DSM_JAX_COMPILATION_CACHE` environment variable.
+    workers through the `DSM_JAX_CACHE_DIR` environment variable.
     """
     ray = import_ray()
     if ray.is_initialized():
         yield ray
         return
-    env = {"env_vars": {"DSM_JAX_COMPILATION_CACHE": str(cache_dir)}} if cache_dir else None
+    env = _worker_env(cache_dir)
     if address is None:
         start_local(num_cpus=num_cpus, cache_dir=cache_dir)
     else:
@@ -85,7 +81,7 @@ def start_local(*, num_cpus: int | None = None, cache_dir=None):
     from ray._private import ray_constants
 
     ray_constants.ENABLE_RAY_CLUSTER = False  # read by this process when it picks the node address
-    env = {"env_vars": {"DSM_JAX_COMPILATION_CACHE": str(cache_dir)}} if cache_dir else None
+    env = _worker_env(cache_dir)
     ray.init(
         address="local",
         num_cpus=num_cpus,
@@ -98,20 +94,29 @@ def start_local(*, num_cpus: int | None = None, cache_dir=None):
     return ray
 
 
+def _worker_env(cache_dir):
+    """The workers' `runtime_env`: their `DSM_JAX_CACHE_DIR`, `cache_dir` or this process's.
+
+    None when neither is set: each worker then uses its own default (its user's cache folder).
+    """
+    value = str(cache_dir) if cache_dir else os.environ.get("DSM_JAX_CACHE_DIR")
+    return {"env_vars": {"DSM_JAX_CACHE_DIR": value}} if value else None
+
+
 _CACHE_SET = False
 
 
 def _enable_cache(cache_dir) -> None:
-    """Turn on JAX's persistent compilation cache in this (worker) process, once."""
-    global _CACHE_SET
-    if _CACHE_SET:
-        return
-    import jax
+    """Use `cache_dir` as this (worker) process's compilation cache, once.
 
-    path = Path(cache_dir or os.environ.get("DSM_JAX_COMPILATION_CACHE") or DEFAULT_CACHE)
-    path.mkdir(parents=True, exist_ok=True)
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    Without it the worker keeps the cache its import of dsm_jax set from `DSM_JAX_CACHE_DIR`.
+    """
+    global _CACHE_SET
+    if _CACHE_SET or not cache_dir:
+        return
+    from .. import _precision
+
+    _precision.enable_cache(cache_dir)
     _CACHE_SET = True
 
 
@@ -210,8 +215,9 @@ def evaluate_cases_ray(
       a local instance on 127.0.0.1).
     - `chunks_per_task`: chunks per Ray task (more: less per-task overhead, coarser retries).
     - `max_retries`: re-runs of a task whose worker died or which raised unexpectedly.
-    - `cache_dir`: the workers' persistent compilation cache (default `DSM_JAX_COMPILATION_CACHE`
-      or `~/.cache/dsm-jax/jax-cache`; give a shared directory where workers share a disk).
+    - `cache_dir`: the workers' persistent compilation cache (default `DSM_JAX_CACHE_DIR` of
+      this process, else each worker's own default, `~/.cache/dsm-jax/jax` on Linux; give a
+      shared directory where workers share a disk).
     - `max_in_flight`: tasks submitted ahead of the results (default: 2 per cluster CPU).
 
     **Raises:** `ConfigError` (before any task) as `evaluate_cases`; `SolveError` naming the
