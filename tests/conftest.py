@@ -1,17 +1,38 @@
-"""Shared fixtures. Importing dsm_jax enables float64 in JAX, which the tight checks need."""
+"""Shared fixtures. Importing dsm_jax enables float64 in JAX, which the tight checks need.
 
-import equinox as eqx
-import jax
-import numpy as np
-import pytest
+The session compiles into its own, new persistent compilation cache (`DSM_JAX_CACHE_DIR`,
+inherited by the CLI and other subprocesses the tests start, removed at the end), so that a
+program compiled once serves every test and process of the run, a run starts cold as on CI,
+and the user's own cache is left alone. Set `DSM_JAX_CACHE_DIR` to choose the folder (kept).
+"""
 
-import dsm_jax
-from tests import helpers
+import os
+import shutil
+import tempfile
+
+if not os.environ.get("DSM_JAX_CACHE_DIR"):  # before dsm_jax configures JAX (the import below)
+    _SESSION_CACHE = tempfile.mkdtemp(prefix="dsm-jax-test-cache-")
+    os.environ["DSM_JAX_CACHE_DIR"] = _SESSION_CACHE
+else:
+    _SESSION_CACHE = None
+
+import equinox as eqx  # noqa: E402
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import dsm_jax  # noqa: E402
+from tests import helpers  # noqa: E402
 
 
 def pytest_configure(config):
     if not jax.config.jax_enable_x64:
         raise pytest.UsageError("the tests need float64: import dsm_jax with DSM_JAX_ENABLE_X64 unset")
+
+
+def pytest_unconfigure(config):
+    if _SESSION_CACHE is not None:
+        shutil.rmtree(_SESSION_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -98,6 +98,7 @@ def test_gradient_in_the_velocity_only_and_in_the_model_only(rigid_single_grad):
     _assert_same_derivatives(d_model, full_model, model, rtol=1e-12)
 
 
+@pytest.mark.slow  # two gradient compiles (float32 and float64 at the float32 setting)
 def test_float32_gradient_agrees_with_float64():
     """The documented float32 setting (rtol 1e-5, atol 1e-7) differentiates too, with the
     derivatives of float64 at the same setting (measured 1.2e-3 of the largest; both are 0.8 %

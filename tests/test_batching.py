@@ -44,7 +44,8 @@ def vmapped_solve():
     return eqx.filter_jit(eqx.filter_vmap(dsm_jax.solve, in_axes=(None, 0, None)))
 
 
-@pytest.fixture(scope="module", params=["rigid", "deformable"])
+# The deformable target's batch checks repeat the rigid ones on a second compile: -m slow.
+@pytest.fixture(scope="module", params=["rigid", pytest.param("deformable", marks=pytest.mark.slow)])
 def tight_model(request):
     return substitute_model(request.param, **TIGHT)
 
@@ -176,7 +177,7 @@ def test_simulate_does_not_recompile_for_new_velocities(k6_scenario):
     assert compiles == []
 
 
-@pytest.mark.parametrize("target", ["rigid", "deformable"])
+@pytest.mark.parametrize("target", ["rigid", pytest.param("deformable", marks=pytest.mark.slow)])
 def test_float32_agrees_with_float64(target, solve_jit, ts_sub, sub_rigid, sub_plate):
     """dsm_jax.astype(model, float32) with rtol 1e-5, atol 1e-7 (its documented setting) stays
     within 1 % of the float64 peak everywhere, with contact times within 1e-3 t_f."""
