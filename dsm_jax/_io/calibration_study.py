@@ -61,6 +61,9 @@ class ParameterSpec:
     per_component: bool = False
     curve: int | None = None
     fixed: bool = False
+    prior: str = "uniform"
+    prior_median: float | None = None
+    prior_sigma: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +80,10 @@ class FitSettings:
     - `learning_rate`: Adam's initial step in the transformed (logit) coordinates.
     - `polish`: after Adam, a few Levenberg-Marquardt steps from each start's best point.
     - `peak_weight`: extra weight `1 + peak_weight (F/F_peak)^2` on the samples near peaks.
+    - `method = "nuts"`: the posterior by numpyro NUTS after the `optimiser` (`"adam"` or
+      `"levenberg-marquardt"`): `chains` x `draws` after `warmup` steps each, `noise`
+      (`"gaussian"` or `"ar1"`), `target_accept`; `predict_velocities` [m/s]: the peak force
+      band at these velocities.
     """
 
     method: str = "adam"
@@ -90,6 +97,13 @@ class FitSettings:
     peak_weight: float = 0.0
     sampling: str = "lhs"
     seed: int = 0
+    optimiser: str = "adam"
+    chains: int = 4
+    draws: int = 1000
+    warmup: int = 1000
+    noise: str = "gaussian"
+    target_accept: float = 0.8
+    predict_velocities: tuple = ()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,7 +184,8 @@ def _parameter(name, raw, where, n_curves) -> ParameterSpec:
     kind, unit, log = PARAMETERS[name]
     if "value" in raw:
         return _fixed_parameter(name, raw, where, kind)
-    check_keys(raw, {"initial", "bounds", "component", "per_component", "curve", "scale"}, where)
+    check_keys(raw, {"initial", "bounds", "component", "per_component", "curve", "scale", "prior", "median",
+                     "sigma"}, where)  # fmt: skip
     for key in ("initial", "bounds"):
         if key not in raw:
             raise ConfigError(f"{where}.{key}: missing (required)")
@@ -205,7 +220,40 @@ def _parameter(name, raw, where, n_curves) -> ParameterSpec:
             raise ConfigError(f"{where}.curve: only time_shift is per curve")
         if isinstance(curve, bool) or not isinstance(curve, int) or not 0 <= curve < n_curves:
             raise ConfigError(f"{where}.curve = {curve!r}: must be a curve index in [0, {n_curves - 1}]")
-    return ParameterSpec(name, initial, lower, upper, scale == "log", component, bool(per_component), curve)
+    prior, median, sigma = _prior(raw, where, kind, lower, upper)
+    return ParameterSpec(
+        name, initial, lower, upper, scale == "log", component, bool(per_component), curve,
+        prior=prior, prior_median=median, prior_sigma=sigma,
+    )  # fmt: skip
+
+
+def _prior(raw, where, kind, lower, upper):
+    """`prior` ("uniform" on the bounds, "log-uniform", "lognormal" with `median` and `sigma` of ln x)."""
+    prior = raw.get("prior", "uniform")
+    if prior not in ("uniform", "log-uniform", "lognormal"):
+        raise ConfigError(f"{where}.prior = {prior!r}: must be 'uniform', 'log-uniform' or 'lognormal'")
+    if prior in ("log-uniform", "lognormal") and not lower > 0:
+        raise ConfigError(f"{where}.prior = {prior!r}: needs a lower bound > 0 (got {raw['bounds'][0]!r})")
+    if prior != "lognormal":
+        for key in ("median", "sigma"):
+            if key in raw:
+                raise ConfigError(f"{where}.{key}: only for prior = 'lognormal' (prior is {prior!r})")
+        return prior, None, None
+    for key in ("median", "sigma"):
+        if key not in raw:
+            raise ConfigError(f"{where}.{key}: missing (required by prior = 'lognormal')")
+    median = to_si(f"{where}.median", raw["median"], kind)
+    if not median > 0:
+        raise ConfigError(f"{where}.median = {raw['median']!r}: must be > 0")
+    sigma = raw["sigma"]
+    if (
+        isinstance(sigma, bool)
+        or not isinstance(sigma, int | float)
+        or not math.isfinite(sigma)
+        or sigma <= 0
+    ):
+        raise ConfigError(f"{where}.sigma = {sigma!r}: must be a number > 0 (standard deviation of ln x)")
+    return prior, median, float(sigma)
 
 
 def _fixed_parameter(name, raw, where, kind) -> ParameterSpec:
@@ -228,6 +276,9 @@ def _fit(raw) -> FitSettings:
     check_keys(raw, set(fields), where)
     values = {}
     for key, value in raw.items():
+        if key == "predict_velocities":
+            values[key] = _velocities(value)
+            continue
         default = fields[key].default
         if isinstance(default, bool):
             if not isinstance(value, bool):
@@ -244,11 +295,33 @@ def _fit(raw) -> FitSettings:
             raise ConfigError(f"{where}.{key} = {value!r}: must be > 0")
         values[key] = value
     fit = FitSettings(**values)
-    if fit.method not in ("adam", "levenberg-marquardt"):
-        raise ConfigError(f"fit.method = {fit.method!r}: must be 'adam' or 'levenberg-marquardt'")
+    if fit.method not in ("adam", "levenberg-marquardt", "nuts"):
+        raise ConfigError(f"fit.method = {fit.method!r}: must be 'adam', 'levenberg-marquardt' or 'nuts'")
+    if fit.optimiser not in ("adam", "levenberg-marquardt"):
+        raise ConfigError(f"fit.optimiser = {fit.optimiser!r}: must be 'adam' or 'levenberg-marquardt'")
+    if fit.noise not in ("gaussian", "ar1"):
+        raise ConfigError(f"fit.noise = {fit.noise!r}: must be 'gaussian' or 'ar1'")
+    if not 0 < fit.target_accept < 1:
+        raise ConfigError(f"fit.target_accept = {fit.target_accept!r}: must lie in (0, 1)")
+    if fit.chains < 2 and fit.method == "nuts":
+        raise ConfigError(f"fit.chains = {fit.chains!r}: must be >= 2 (R-hat compares chains)")
     if fit.sampling not in ("lhs", "sobol"):
         raise ConfigError(f"fit.sampling = {fit.sampling!r}: must be 'lhs' or 'sobol'")
     return fit
+
+
+def _velocities(value) -> tuple:
+    if not isinstance(value, list) or not value:
+        raise ConfigError(
+            f'fit.predict_velocities = {value!r}: must be a list of velocities, e.g. ["80 m/s"]'
+        )
+    out = []
+    for i, v in enumerate(value):
+        si = to_si(f"fit.predict_velocities[{i}]", v, "velocity")
+        if not si > 0:
+            raise ConfigError(f"fit.predict_velocities[{i}] = {v!r}: must be > 0 m/s")
+        out.append(si)
+    return tuple(out)
 
 
 def study_from_dict(data: dict, base: Path, source: Path | None = None) -> Study:

@@ -150,7 +150,7 @@ def read_study_curve(spec: CurveSpec, index: int) -> ReferenceCurve:
     steps = np.diff(curve.t)
     if np.ptp(steps) > 1e-6 * np.mean(steps):
         curve = resample(curve, dt=float(np.median(steps)))
-    curve = curve.replace(meta={"velocity": spec.velocity})
+    curve = curve.replace(meta={**curve.meta, "velocity": spec.velocity})
     if spec.filter != "none" and not spec.data_filtered:
         curve = filter_curve(curve, spec.filter)
     return curve
@@ -175,6 +175,15 @@ class CalibrationResult:
     timing: dict
     scenarios: dict = dataclasses.field(repr=False, default_factory=dict)
     plot_data: list = dataclasses.field(repr=False, default_factory=list)
+    #: `method = "nuts"`: posterior statistics beside the optimum, diagnostics, bands (else None).
+    posterior: dict | None = None
+    #: Notes that are not warnings (what the uncertainty does not include).
+    notes: list = dataclasses.field(default_factory=list)
+    #: The study, the models, the units read from each curve and the dsm-jax version.
+    provenance: dict = dataclasses.field(default_factory=dict)
+    #: `method = "nuts"`: the draws (an arviz InferenceData) and the band plot data.
+    inference_data: object = dataclasses.field(repr=False, default=None)
+    posterior_plot_data: list = dataclasses.field(repr=False, default_factory=list)
 
     def to_dict(self) -> dict:
         return {
@@ -187,17 +196,30 @@ class CalibrationResult:
             "starts": self.starts,
             "history": self.history,
             "warnings": self.warnings,
+            "notes": self.notes,
             "timing_s": self.timing,
+            **({"posterior": self.posterior} if self.posterior is not None else {}),
+            **self.provenance,
         }
 
     def write(self, folder, force: bool = False) -> Path:
-        """Write `report.json` and `fit.png` into `folder` (refuses an existing one unless `force`)."""
+        """Write `report.json` and `fit.png` into `folder` (refuses an existing one unless `force`);
+        with a posterior also `posterior.nc` (the draws), `posterior_band.png`, `corner.png`
+        and `trace.png`."""
         from ..._io.outputs import write_text
         from ..._plot.curves import plot_fit
 
         folder = _check_output(folder, force)
         write_text(folder / "report.json", json.dumps(_jsonable(self.to_dict()), indent=2) + "\n")
         plot_fit(self.plot_data, folder / "fit.png")
+        if self.inference_data is not None:
+            from ..._io.outputs import write_with
+            from ..._plot.posterior import plot_band, plot_corner, plot_trace
+
+            write_with(folder / "posterior.nc", lambda path: self.inference_data.to_netcdf(str(path)))
+            plot_band(self.posterior_plot_data, folder / "posterior_band.png")
+            plot_corner(self.inference_data, folder / "corner.png")
+            plot_trace(self.inference_data, folder / "trace.png")
         return folder
 
 
@@ -398,6 +420,11 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     from ..._curves.metrics import compare_curves
 
     study = study_or_path if isinstance(study_or_path, Study) else load_study(study_or_path)
+    nuts = study.fit.method == "nuts"
+    if nuts:
+        from .posterior import require_extra
+
+        require_extra()  # before the fit: a missing extra is named at once
     if output is not None:
         _check_output(output, force)  # before the fit, not after it
     problem, curves, scenarios = _build_problem(study)
@@ -406,11 +433,12 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     u0 = jnp.asarray(_initial_points(slots, settings, settings.seed))
     t_start = time.perf_counter()
     polish_steps = 0
-    if settings.method == "adam":
+    optimiser = settings.optimiser if nuts else settings.method
+    if optimiser == "adam":
         best, best_u, history, steps = _optimise.adam(
             problem, u0, settings.learning_rate, settings.tolerance, settings.max_steps, settings.patience
         )
-        polish_steps = 50 if settings.polish else 0
+        polish_steps = 50 if settings.polish or nuts else 0
     else:
         best, best_u, steps_per_start = _optimise.levenberg_marquardt(
             problem, u0, settings.lm_tolerance, settings.max_steps
@@ -426,7 +454,14 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     best_u = np.where(better[:, None], polished_u, np.asarray(best_u))
     elapsed = time.perf_counter() - t_start
     if not np.any(np.isfinite(best)):
-        raise ConfigError("calibration: every start failed (non-finite loss): check bounds and curves")
+        from ..._errors import SolveError
+
+        first = np.asarray(problem.physical(u0[0]))
+        shown = ", ".join(f"{sl.label} = {v:.6g}" for sl, v in zip(slots, first.tolist(), strict=True))
+        raise SolveError(
+            f"calibration: the solve failed (non-finite loss) at every one of {u0.shape[0]} starts, e.g. "
+            f"{shown} [SI]: raise max_steps in the config's [model] or narrow the parameter bounds"
+        )
     k = int(np.nanargmin(best))
     x_all = np.asarray(jax.vmap(problem.physical)(jnp.asarray(best_u)))
     x = x_all[k]
@@ -483,8 +518,9 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
         parameters=parameters,
         curves=curve_reports,
         loss=float(best[k]),
-        method=settings.method
-        + (" + levenberg-marquardt polish" if settings.method == "adam" and settings.polish else ""),
+        method=optimiser
+        + (" + levenberg-marquardt polish" if optimiser == "adam" and (settings.polish or nuts) else "")
+        + (" + numpyro NUTS posterior" if nuts else ""),
         history=[float(v) for v in np.nanmin(history, axis=1)] if history.size else [],
         starts=[
             {
@@ -500,9 +536,127 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
         scenarios={str(k): v for k, v in fitted.items()},
         plot_data=plot_data,
     )
+    messages_before_honesty = list(result.warnings)
+    _honesty(result, study, curves, scenarios)
+    if nuts:
+        _posterior(result, problem, best_u[k], x, study, curves, scenarios)
+    for message in result.warnings[len(messages_before_honesty) :]:
+        warnings.warn(f"calibration: {message}", UserWarning, stacklevel=2)
     if output is not None:
         result.write(output, force=force)
     return result
+
+
+#: Below this R^2, or a peak under-predicted by more than this share, the fit is reported as poor.
+R2_LIMIT = 0.9
+PEAK_LIMIT = 0.10
+GN_NOTE = (
+    "Gauss-Newton standard errors assume the model is exact and the residuals are independent "
+    "noise: they ignore model-form error and correlated FE residuals, so they understate the "
+    "uncertainty (method = 'nuts' with noise = 'ar1' gives a posterior that accounts for both)"
+)
+
+
+def _honesty(result: CalibrationResult, study: Study, curves, scenarios) -> None:
+    """Warnings on a poor fit (R^2, under-predicted peaks), unidentifiable or strongly correlated
+    parameters, the Gauss-Newton note and the report's provenance, added to `result`."""
+    import dsm_jax
+
+    for c in result.curves:
+        name = Path(c["file"]).name
+        if not c["r2"] >= R2_LIMIT:
+            result.warnings.append(
+                f"{name}: R^2 = {c['r2']:.3f} < {R2_LIMIT}: the model does not follow this curve"
+            )
+        model_peak = max((p["model_N"] for p in c["peaks"]), default=0.0)
+        data_peak = max((p["data_N"] for p in c["peaks"]), default=0.0)
+        low = [p for p in c["peaks"] if p["force_error"] < -PEAK_LIMIT]
+        if data_peak > 0 and (model_peak - data_peak) / data_peak < -PEAK_LIMIT and not low:
+            low = [{"force_error": (model_peak - data_peak) / data_peak, "time_data_s": float("nan")}]
+        if low:
+            worst = min(low, key=lambda p: p["force_error"])
+            result.warnings.append(
+                f"{name}: the model under-predicts a peak by {-worst['force_error']:.0%} (> {PEAK_LIMIT:.0%}): "
+                "non-conservative for sizing"
+            )
+    for label, p in result.parameters.items():
+        if p.get("identifiability"):
+            result.warnings.append(f"{label}: {p['identifiability']}")
+    if result.correlation is not None:
+        labels, m = result.correlation["labels"], np.asarray(result.correlation["matrix"])
+        for i in range(len(labels)):
+            for j in range(i):
+                if abs(m[i, j]) > 0.99:
+                    result.warnings.append(
+                        f"{labels[j]} and {labels[i]}: Gauss-Newton correlation {m[i, j]:+.3f}: only a "
+                        "combination of them is identified"
+                    )
+    if any(p.get("stderr") is not None for p in result.parameters.values()):
+        result.notes.append(GN_NOTE)
+    texts = {}
+    for key in scenarios:
+        texts[str(key)] = (
+            Path(key[1]).read_text(encoding="utf-8") if key[0] == "config" else f"preset {key[1]}"
+        )
+    result.provenance = {
+        "dsm_jax_version": dsm_jax.__version__,
+        "study": {
+            "file": str(study.source) if study.source else None,
+            "text": study.source.read_text(encoding="utf-8") if study.source else None,
+            "fit": dataclasses.asdict(study.fit),
+        },
+        "config": texts,
+        "units": [
+            {
+                "file": str(spec.file),
+                "time_unit": c.meta.get("time_unit"),
+                "force_unit": c.meta.get("force_unit"),
+                "units_from": c.meta.get("units_from"),
+            }
+            for spec, c in zip(study.curves, curves, strict=True)
+        ],  # fmt: skip
+    }
+
+
+def _posterior(result: CalibrationResult, problem, u_opt, x_opt, study: Study, curves, scenarios) -> None:
+    """NUTS from the optimum; statistics, bands, peak predictions and warnings into `result`."""
+    import time
+
+    from . import posterior as post
+
+    settings = study.fit
+    t0 = time.perf_counter()
+    priors = post.Priors.from_slots(problem.slots, study.parameters)
+    sampler = post.Sampler(problem, priors, settings)
+    draws = sampler.run(problem.data, np.asarray(u_opt), seed=settings.seed)
+    elapsed = time.perf_counter() - t0
+    names = [Path(spec.file).name for spec in study.curves]
+    idata = post.inference_data(draws, problem.slots, names)
+    report, messages = post.summarise(draws, idata, problem.slots, x_opt, priors, names, settings)
+    bands = post.predictive(problem, draws, problem.data, seed=settings.seed)
+    report["curves"] = []
+    plot_data = []
+    for i, (spec, curve, band) in enumerate(zip(study.curves, curves, bands, strict=True)):
+        data_peak = float(np.max(curve.force))
+        q = np.quantile(band["peaks"], [0.05, 0.5, 0.95])
+        report["curves"].append({"file": str(spec.file), "data_peak_N": data_peak,
+                                 "model_peak_N": {"median": float(q[1]), "interval_90": [float(q[0]), float(q[2])]},
+                                 "data_inside_predictive_90": band["inside"]})  # fmt: skip
+        plot_data.append({"label": f"{names[i]} ({spec.velocity:.4g} m/s)", "t": curve.t, "data": curve.force,
+                          **{k: band[k] for k in ("model", "predictive")}})  # fmt: skip
+    if settings.predict_velocities:
+        key = _scenario_key(study, study.curves[0])
+        t_end = max(float(c.t[-1] - c.t[0]) for c in curves)
+        model = scenarios[key].model
+        report["peak_force_at"] = post.peak_predictions(
+            model, problem.slots, draws, settings.predict_velocities, t_end, x_opt
+        )
+    report["time_s"] = elapsed
+    result.posterior = report
+    result.warnings.extend(messages)
+    result.inference_data = idata
+    result.posterior_plot_data = plot_data
+    result.timing["posterior"] = elapsed
 
 
 def _model_curves(problem: _Problem, r: np.ndarray, n_curves: int) -> list:
