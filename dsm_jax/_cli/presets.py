@@ -1,20 +1,15 @@
 """`dsm-jax presets`: the shipped presets, read as TOML (no JAX: nothing is built or solved)."""
 
-import tomllib
-from importlib import resources
+from .._io.presets import preset_data, preset_names
 
 
 def listing() -> list[tuple[str, float, str]]:
     """`(name, velocity [m/s], description)` of each shipped preset, by name."""
     from .._io.units import to_si
 
-    files = {
-        f.name.removesuffix(".toml"): f for f in resources.files("dsm_jax").joinpath("presets").iterdir()
-    }
     rows = []
-    for name in sorted(n for n, f in files.items() if f.name.endswith(".toml")):
-        entry = files[name]
-        data = tomllib.loads(entry.read_text(encoding="utf-8"))
+    for name in preset_names():
+        data = preset_data(name)
         velocity = to_si(f"preset {name}: impact.velocity", data["impact"]["velocity"], "velocity")
         default = data.get("projectile", {}).get("name", "projectile")
         rows.append((name, velocity, data.get("about", {}).get("description", default)))

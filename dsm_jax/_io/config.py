@@ -4,10 +4,7 @@ All validation of a file happens here, in plain Python, before any JAX runs: eve
 names the key, the value and the rule. Unknown keys are errors.
 """
 
-import difflib
 import math
-import tomllib
-from importlib import resources
 
 from .._errors import ConfigError
 from .._physics.classify import ClassificationInputs
@@ -15,6 +12,7 @@ from .._physics.model import DroneStrikeModel
 from .._physics.projectile import CONTACT_LAWS, PHI_BURST, Component, Distribution, Segment, make_projectile
 from .._physics.target import DeformableTarget, RigidTarget
 from .._solver.simulate import Scenario
+from .presets import preset_data, preset_names  # noqa: F401  (preset_names: public, from here)
 from .toml import check_keys, read_toml
 from .units import to_si
 
@@ -314,18 +312,6 @@ def load_config(path) -> Scenario:
     return scenario_from_dict(data, source=str(path))
 
 
-def preset_names() -> list[str]:
-    """Names of the shipped presets (the paper's cases)."""
-    files = resources.files("dsm_jax").joinpath("presets").iterdir()
-    return sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml"))
-
-
 def preset(name: str) -> Scenario:
-    """A shipped preset by name (see [`preset_names`][] or `dsm-jax presets`)."""
-    names = preset_names()
-    if name not in names:
-        close = difflib.get_close_matches(name, names, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ConfigError(f"preset = {name!r}: unknown (available: {', '.join(names)}){hint}")
-    text = resources.files("dsm_jax").joinpath("presets", f"{name}.toml").read_text(encoding="utf-8")
-    return scenario_from_dict(tomllib.loads(text), source=f"preset:{name}")
+    """A shipped preset by name (see [`preset_names`][dsm_jax.preset_names] or `dsm-jax presets`)."""
+    return scenario_from_dict(preset_data(name), source=f"preset:{name}")
