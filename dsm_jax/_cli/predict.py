@@ -41,9 +41,11 @@ def print_diagnostics(prediction, out) -> None:
         print(f"{'component':>18} {'v_i [m/s]':>10} {'t0 [ms]':>9} {'V [m/s]':>9} {'e':>6}", file=out)
         for r in rows:
             for c in r["components"]:
+                flag = "" if c["restitution_physical"] else "  (unphysical: e outside [0, 1])"
+                note = f"  ({c['note']})" if c["note"] else ""
                 print(
                     f"{c['name']:>18} {r['velocity_m_s']:10.4g} {c['t0_s'] * 1e3:9.4g} "
-                    f"{c['V_m_s']:9.4g} {c['restitution']:6.3f}",
+                    f"{c['V_m_s']:9.4g} {c['restitution']:6.3f}{flag}{note}",
                     file=out,
                 )
 

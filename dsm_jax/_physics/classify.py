@@ -5,6 +5,9 @@
   `0.5 m_p (v_i cos beta)^2 <= C_s L_u h^2`; ballistic limit `v_50`.
 - Lower limit velocity (Eqs. 18, 19): `v_ls = sqrt(2 E_g / m_pf)`.
 - Validity: the soft model for `v_i >= v_ls`, the hard model for `v_ls <= v_i <= v_50`.
+- Scope: the model is stated for 20-150 m/s (MODEL.md, introduction) and a half-sine pulse
+  for a coefficient of restitution `0 <= e <= 1` (`e = 2 t_f sqrt(k_e/m)/pi - 1`); outside,
+  the impact is flagged as not valid too.
 """
 
 import math
@@ -15,6 +18,9 @@ import numpy as np
 
 from .. import _check
 from .._errors import ValidityWarning
+
+#: Impact velocities [m/s] the model is stated for (MODEL.md, introduction).
+VELOCITY_RANGE = (20.0, 150.0)
 
 
 @dataclass(frozen=True)
@@ -82,10 +88,11 @@ class _Rules:
     below_v_ls: np.ndarray
     above_v50: np.ndarray
     hard_on_rigid: np.ndarray
+    outside_range: np.ndarray
 
     @property
     def valid(self) -> np.ndarray:
-        return ~(self.below_v_ls | self.above_v50 | self.hard_on_rigid)
+        return ~(self.below_v_ls | self.above_v50 | self.hard_on_rigid | self.outside_range)
 
 
 def _rules(inputs: ClassificationInputs, hard: bool, velocity, mass, v_ls) -> _Rules:
@@ -119,7 +126,18 @@ def _rules(inputs: ClassificationInputs, hard: bool, velocity, mass, v_ls) -> _R
         below_v_ls=velocity < v_ls,
         above_v50=above,
         hard_on_rigid=np.zeros(soft.shape, bool) if hard else ~soft,
+        outside_range=(velocity < VELOCITY_RANGE[0]) | (velocity > VELOCITY_RANGE[1]),
     )
+
+
+def unphysical_restitution(components) -> np.ndarray:
+    """Mask over `components` of the half-sine pulses whose implied `e` lies outside `[0, 1]`.
+
+    `components`: a `Components` (arrays of any leading shape); elastic-plastic components
+    (restitution computed by the solve) are never flagged.
+    """
+    e = np.asarray(components.restitution())
+    return np.asarray(components.half_sine) & ((e < 0.0) | (e > 1.0))
 
 
 @dataclass(frozen=True)
@@ -136,6 +154,8 @@ class Classification:
     model: str
     valid: bool
     reasons: tuple[str, ...]
+    in_velocity_range: bool = True
+    unphysical_restitution: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
         return {
@@ -148,6 +168,8 @@ class Classification:
             "v50_m_s": self.v50,
             "model": self.model,
             "valid": self.valid,
+            "in_velocity_range": self.in_velocity_range,
+            "unphysical_restitution": list(self.unphysical_restitution),
             "reasons": list(self.reasons),
         }
 
@@ -163,7 +185,10 @@ def classify(model, inputs: ClassificationInputs | None, velocity: float) -> Cla
     - `velocity`: impact velocity `v_i` [m/s].
 
     Without Koechlin-Potapov or perforation inputs those criteria are not evaluated; with
-    neither, the class follows the target type (rigid: soft, deformable: hard).
+    neither, the class follows the target type (rigid: soft, deformable: hard). A velocity
+    outside [`VELOCITY_RANGE`][] (`in_velocity_range`) and half-sine components whose
+    implied restitution lies outside `[0, 1]` (`unphysical_restitution`, their names) make
+    the impact not valid, with the reason.
     """
     inputs = inputs or ClassificationInputs()
     velocity = float(velocity)
@@ -183,6 +208,19 @@ def classify(model, inputs: ClassificationInputs | None, velocity: float) -> Cla
         reasons.append(f"v_i = {velocity:.4g} m/s is above the ballistic limit v_50 = {v50:.4g} m/s")
     if rules.hard_on_rigid:
         reasons.append("the criteria classify the impact as hard, but the target is rigid (soft model)")
+    if rules.outside_range:
+        lo, hi = VELOCITY_RANGE
+        reasons.append(f"v_i = {velocity:.4g} m/s is outside the model's stated range {lo:g}-{hi:g} m/s")
+    comp = proj.components
+    bad_e = unphysical_restitution(comp) if comp.count else np.zeros(0, bool)
+    bad_names = tuple(n for n, bad in zip(comp.names, bad_e, strict=True) if bad)
+    if bad_names:
+        e = np.asarray(comp.restitution())
+        shown = ", ".join(f"{n!r} e = {e[comp.names.index(n)]:.4g}" for n in bad_names)
+        reasons.append(
+            f"unphysical restitution of the half-sine pulse ({shown}; e = 2 t_f sqrt(k_e/m)/pi - 1 "
+            "must lie in [0, 1]): check contact_duration, stiffness and mass"
+        )
     return Classification(
         velocity=velocity,
         impact=impact,
@@ -194,6 +232,8 @@ def classify(model, inputs: ClassificationInputs | None, velocity: float) -> Cla
         model=used,
         valid=not reasons,
         reasons=tuple(reasons),
+        in_velocity_range=not bool(rules.outside_range),
+        unphysical_restitution=bad_names,
     )
 
 

@@ -3,6 +3,8 @@
 import dataclasses
 import functools
 import math
+import os
+import re
 import warnings
 
 import diffrax
@@ -21,6 +23,95 @@ from .solve import ImpactSolution, is_uniform, solve, still_running
 
 #: Velocities solved per compiled call in a batch (bounds memory; one program for any n).
 CHUNK = 1024
+#: Arrays on the output grid kept per case in a [`Prediction`][]: force, s, v, y.
+KEPT_ARRAYS = 4
+#: Float64 words of working memory per output time and case while solving: the
+#: interpolation of the steps onto the grid and its temporaries (the issue-15 measurement,
+#: 20.9 GB for one case of 10^8 samples, is about 26 words per sample).
+WORK_WORDS = 26
+#: Environment variable giving the memory limit [bytes] of the guard (suffixes k, M, G, T).
+MEMORY_ENV = "DSM_JAX_MAX_MEMORY"
+_BYTES = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:e[+-]?[0-9]+)?)\s*([kmgt]?)i?b?\s*$", re.IGNORECASE)
+
+
+def memory_limit(max_memory=None, *, field: str = "max_memory") -> int:
+    """The memory limit [bytes] of the guard: `max_memory`, else `$DSM_JAX_MAX_MEMORY`, else
+    half the machine's physical memory (`os.sysconf`; 8 GiB where that is unknown).
+
+    A number of bytes, or a text with a suffix (`"8 GB"`, `"512M"`).
+    """
+    raw, where = max_memory, field
+    if raw is None and os.environ.get(MEMORY_ENV):
+        raw, where = os.environ[MEMORY_ENV], MEMORY_ENV
+    if raw is None:
+        try:
+            return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) // 2
+        except (ValueError, OSError, AttributeError):
+            return 8 * 2**30
+    if isinstance(raw, bool):
+        raise ConfigError(f"{where} = {raw!r}: must be a number of bytes or a text like '8 GB'")
+    if isinstance(raw, int | float):
+        value = float(raw)
+    else:
+        match = _BYTES.match(str(raw))
+        if not match:
+            raise ConfigError(f"{where} = {raw!r}: must be a number of bytes or a text like '8 GB'")
+        value = float(match.group(1)) * 1024 ** "_kmgt".index(match.group(2).lower() or "_")
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"{where} = {raw!r}: must be > 0 bytes")
+    return int(value)
+
+
+def _state_words(model: DroneStrikeModel) -> int:
+    """Float64 words saved per solver step: the state (s, v, y, w and three per body) and its rates."""
+    return 2 * (4 + 3 * model.projectile.components.count + 1)
+
+
+def memory_estimate(model: DroneStrikeModel, cases: int, samples: int, *, chunk: int, kept: int) -> int:
+    """Estimated peak memory [bytes] of solving `cases` cases on `samples` output times.
+
+    `kept` arrays on the grid per case stay in the result (`cases x samples x 8 bytes x kept`);
+    each of the `chunk` cases solved at once adds its working arrays on the grid
+    ([`WORK_WORDS`][] per sample) and the solver's saved steps (`max_steps + 1` states).
+    """
+    at_once = min(int(cases), int(chunk))
+    work = WORK_WORDS * samples + (model.max_steps + 1) * _state_words(model)
+    return 8 * (int(cases) * int(samples) * kept + at_once * work)
+
+
+def _size(n: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} B"
+
+
+def check_memory(
+    model: DroneStrikeModel,
+    cases: int,
+    samples: int,
+    *,
+    chunk: int,
+    kept: int,
+    max_memory=None,
+    where: str = "",
+    output_bytes: float | None = None,
+) -> int:
+    """Refuse (`ConfigError`, before any solve) a run whose [`memory_estimate`][] exceeds
+    [`memory_limit`][]; returns the estimate [bytes]. `output_bytes`: the size of the files it
+    would write, named in the message.
+    """
+    need = memory_estimate(model, cases, samples, chunk=chunk, kept=kept)
+    limit = memory_limit(max_memory)
+    if need > limit:
+        out = f", output about {_size(output_bytes)}" if output_bytes else ""
+        raise ConfigError(
+            f"{where}{cases} case(s) x {samples} time samples: estimated memory {_size(need)}{out}, "
+            f"above the limit of {_size(limit)} (max_memory or ${MEMORY_ENV}; default half the "
+            "machine's memory): lower the samples (impact.samples, sweep.time_points), the duration, "
+            "the number of cases or the chunk, or raise the limit"
+        )
+    return need
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +158,12 @@ def time_grid(scenario: Scenario, velocity: float | None = None) -> np.ndarray:
     giving at least 50 points per shortest pulse, rounded up to a multiple of 500 plus 1
     (so that neighbouring velocities share one compiled program).
     """
+    duration, samples = grid_size(scenario, velocity)
+    return np.linspace(0.0, duration, samples)
+
+
+def grid_size(scenario: Scenario, velocity: float | None = None) -> tuple[float, int]:
+    """`(duration [s], samples)` of [`time_grid`][], without building the grid."""
     velocity = scenario.velocity if velocity is None else velocity
     duration = scenario.duration or estimate_duration(scenario.model, velocity)
     samples = scenario.samples
@@ -75,7 +172,7 @@ def time_grid(scenario: Scenario, velocity: float | None = None) -> np.ndarray:
         dt = float(jnp.min(comp.duration)) / 50 if comp.count else duration / 1000
         samples = 500 * math.ceil(max(duration / dt, 1000) / 500) + 1
         samples = min(samples, 20001)
-    return np.linspace(0.0, duration, samples)
+    return duration, int(samples)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +203,12 @@ class Prediction:
         return np.asarray([c.valid for c in self.classification])
 
     def diagnostics(self) -> list[dict]:
-        """One dict per velocity: scalar diagnostics with units in the keys."""
+        """One dict per velocity: scalar diagnostics with units in the keys.
+
+        Besides the outputs: `impact`, `valid`, `in_velocity_range` (20-150 m/s) and the
+        `reasons` of an invalid impact; per component `restitution_physical` (a half-sine
+        `e` in `[0, 1]`) and a `note` saying why `t0_s` is NaN (the component not reached).
+        """
         sol = jax.tree.map(np.asarray, self.solution)
         batched = self.velocity.ndim == 1
         rows = []
@@ -114,6 +216,8 @@ class Prediction:
 
             def pick(a, j=j):
                 return a[j] if batched else a
+
+            c = self.classification[j]
 
             row = {
                 "velocity_m_s": float(v),
@@ -129,16 +233,34 @@ class Prediction:
                         "t0_s": float(pick(sol.contact_time)[i]),
                         "V_m_s": float(pick(sol.contact_velocity)[i]),
                         "restitution": float(pick(sol.restitution)[i]),
+                        "restitution_physical": name not in c.unphysical_restitution,
                         "peak_force_N": float(pick(sol.component_peak)[i]),
                         "flattening_m": float(pick(sol.flattening)[i]),
+                        "note": _contact_note(
+                            bool(pick(sol.reached)[i]), float(pick(sol.crush_end_time)), self.ts[-1]
+                        ),
                     }
                     for i, name in enumerate(self.component_names)
                 ],
-                "impact": self.classification[j].impact,
-                "valid": self.classification[j].valid,
+                "impact": c.impact,
+                "valid": c.valid,
+                "in_velocity_range": c.in_velocity_range,
+                "reasons": list(c.reasons),
             }
             rows.append(row)
         return rows
+
+
+def _contact_note(reached: bool, crush_end: float, t_end: float) -> str:
+    """Why a component has no contact time `t0` (NaN): "" when it was reached."""
+    if reached:
+        return ""
+    if math.isfinite(crush_end):
+        return (
+            f"not reached: the rear part stopped (or was used up) at {crush_end * 1e3:.4g} ms, "
+            "before the crush front got to it"
+        )
+    return f"not reached within the simulated time ({t_end * 1e3:.4g} ms): lengthen impact.duration"
 
 
 @functools.cache
@@ -218,7 +340,7 @@ def _warn_truncated(model, sol: ImpactSolution, velocities, ts) -> None:
         )
 
 
-def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True) -> Prediction:
+def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, max_memory=None) -> Prediction:
     """Predict the contact force-time curve(s) of a scenario.
 
     **Arguments:**
@@ -227,17 +349,26 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True) -
     - `velocity`: impact velocity [m/s], a scalar or an array of shape `(n,)`
       (default: the scenario's). An array is solved in one `vmap`ped program.
     - `ts`: output times [s] (default: [`time_grid`][] at the smallest velocity).
-    - `warn`: emit a [`ValidityWarning`][] for velocities outside the validity range.
+    - `warn`: emit a [`ValidityWarning`][] for velocities outside the validity range (or
+      the model's stated 20-150 m/s, or a half-sine restitution outside `[0, 1]`).
+    - `max_memory`: memory limit [bytes, or a text like `"8 GB"`] of the guard run before
+      any solve (default `$DSM_JAX_MAX_MEMORY`, else half the machine's memory).
 
     **Returns:** a [`Prediction`][] with `ts`, `force` (N, shape `(len(ts),)` or
     `(n, len(ts))`) and the diagnostics.
 
-    **Raises:** `ConfigError` on bad input (before any solve); `SolveError` naming the
-    velocities whose solve failed.
+    **Raises:** `ConfigError` on bad input or an estimated memory above the limit (before
+    any solve); `SolveError` naming the velocities whose solve failed.
     """
     v = _check_velocities(scenario.velocity if velocity is None else velocity)
-    ts = time_grid(scenario, float(np.min(v))) if ts is None else _check_times(ts)
     model = scenario.model
+    if ts is None:
+        duration, samples = grid_size(scenario, float(np.min(v)))
+        where = f"impact.samples = {samples}: " if scenario.samples else "the time grid: "
+    else:
+        samples, where = int(np.size(ts)), f"ts ({np.size(ts)} times): "
+    check_memory(model, v.size, samples, chunk=CHUNK, kept=KEPT_ARRAYS, max_memory=max_memory, where=where)
+    ts = np.linspace(0.0, duration, samples) if ts is None else _check_times(ts)
     dtype = model.projectile.length.dtype
     run = _compiled(v.ndim == 1, is_uniform(ts))
     jts = jnp.asarray(ts, dtype=dtype)
