@@ -311,7 +311,7 @@ def test_csv_has_one_row_per_case_with_units(full_csv, study_dir):
     assert lines[0].split(",") == [
         "case_index", "case", "velocity_m_s", "k_e_motor_2_N_m", "gamma_deg", "peak_force_N", "t_peak_s",
         "impulse_Ns", "max_deflection_m", "peak_motor_1_N", "peak_motor_2_N", "time_above_threshold_s",
-        "impact", "valid",
+        "impact", "valid", "in_velocity_range", "restitution_physical", "status", "error",
     ]  # fmt: skip
     t = read_table(full_csv)
     assert len(lines) == 5 and list(t["case_index"]) == list(range(4))
@@ -319,6 +319,8 @@ def test_csv_has_one_row_per_case_with_units(full_csv, study_dir):
     assert list(t["k_e_motor_2_N_m"]) == [12701.2e3] * 4
     assert list(t["gamma_deg"]) == [60.0, 90.0] * 2
     assert set(t["case"]) == {"case"} and set(t["impact"]) == {"soft"} and t["valid"].all()
+    assert set(t["status"]) == {"ok"} and set(t["error"]) == {""}  # no solve failed
+    assert t["in_velocity_range"].all() and t["restitution_physical"].all()  # 90-110 m/s, e = 0.18
     # rigid target: the 60 deg row is sin(60 deg) times the 90 deg row
     np.testing.assert_allclose(t["peak_force_N"][::2], np.sin(np.pi / 3) * t["peak_force_N"][1::2], rtol=1e-9)
     assert np.all((t["time_above_threshold_s"] > 0) & (t["time_above_threshold_s"] < 1.6e-3))

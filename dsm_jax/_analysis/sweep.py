@@ -17,10 +17,17 @@ import numpy as np
 from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywidgets
 
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
-from .._physics.classify import ClassificationInputs, _rules
+from .._physics.classify import VELOCITY_RANGE, ClassificationInputs, _rules
 from .._solver.batch import in_chunks
 from .._solver.compile import filter_jit
-from .._solver.simulate import Scenario, _check_times, estimate_duration, failure_reasons, time_grid
+from .._solver.simulate import (
+    Scenario,
+    _check_times,
+    check_memory,
+    estimate_duration,
+    failure_reasons,
+    time_grid,
+)
 from .._solver.solve import is_uniform, solve, still_running
 from .._solver.summary import summarize
 from . import inputs as _inputs
@@ -123,24 +130,38 @@ def _describe(inputs, values, bad, index) -> str:
 def classify_cases(scenario: Scenario, inputs, values) -> tuple[np.ndarray, np.ndarray]:
     """Soft/hard class and validity flag of every case (MODEL.md section 3), vectorised.
 
-    The same rules as [`classify`][]: the projectile quantities (`v_ls`, `m_p`) are computed
+    The same rules as [`classify`][] (velocities outside 20-150 m/s and half-sine
+    restitutions outside `[0, 1]` are not valid): the projectile quantities (`v_ls`, `m_p`, `e`) are computed
     (`vmap`ped) once per distinct value of the inputs that change them, the criteria as arrays.
     `inputs`: names (or resolved inputs); `values`: `(n, len(inputs))` [SI]. Returns
     `(impact, valid)`, arrays of shape `(n,)`.
     """
-    inputs = _resolved(scenario, inputs)
+    impact, valid, _ = _classified(scenario, _resolved(scenario, inputs), values)
+    return impact, valid
+
+
+def _classified(scenario: Scenario, inputs, values):
+    """`(impact, valid, restitution_physical)` of every case (see [`classify_cases`][])."""
     velocity = _column(inputs, values, "velocity", scenario.velocity)
-    relevant = [j for j, inp in enumerate(inputs) if inp.quantity in ("mass", "burst_scale", "mass_scale")]
+    changes = ("mass", "burst_scale", "mass_scale", "k_e", "stiffness", "t_f")
+    relevant = [j for j, inp in enumerate(inputs) if inp.quantity in changes]
     keys, group = np.unique(values[:, relevant], axis=0, return_inverse=True)
 
     def projectile(key):
         model, _ = _inputs.apply(scenario.model, 0.0, [inputs[j] for j in relevant], key)
-        return model.projectile.lower_limit_velocity, model.projectile.total_mass
+        proj = model.projectile
+        comp = proj.components
+        if comp.count:
+            e = comp.restitution()
+            bad = jnp.any(comp.half_sine & ((e < 0.0) | (e > 1.0)))
+        else:
+            bad = jnp.asarray(False)
+        return proj.lower_limit_velocity, proj.total_mass, bad
 
-    v_ls, m_p = (np.asarray(a)[group.reshape(-1)] for a in jax.vmap(projectile)(jnp.asarray(keys)))
+    v_ls, m_p, bad_e = (np.asarray(a)[group.reshape(-1)] for a in jax.vmap(projectile)(jnp.asarray(keys)))
     c = scenario.classification or ClassificationInputs()
     rules = _rules(c, scenario.model.hard, velocity, m_p, v_ls)
-    return np.where(rules.soft, "soft", "hard"), rules.valid
+    return np.where(rules.soft, "soft", "hard"), rules.valid & ~bad_e, ~bad_e
 
 
 def evaluate_cases(
@@ -155,6 +176,8 @@ def evaluate_cases(
     progress: bool = False,
     devices=None,
     index=None,
+    failures: str = "raise",
+    max_memory=None,
 ) -> dict[str, np.ndarray]:
     """Evaluate a scenario over many cases in one compiled, chunked program.
 
@@ -171,14 +194,21 @@ def evaluate_cases(
     - `progress`: show a progress bar with the remaining time (tqdm, on stderr).
     - `devices`: devices to shard the case axis over (default: all local devices).
     - `index`: case numbers used in messages (default `0..n-1`).
+    - `failures`: `"raise"` (a `SolveError` naming the failed cases) or `"keep"` (the
+      failed cases as rows with NaN outputs, `status = "failed"` and their `error`).
+    - `max_memory`: memory limit [bytes, or a text like `"8 GB"`] of the guard run before
+      any solve (default `$DSM_JAX_MAX_MEMORY`, else half the machine's memory).
 
     **Returns:** a dict of numpy arrays of shape `(n,)`: the outputs of `summarize`
     (`peak_force_N`, `t_peak_s`, `impulse_Ns`, `max_deflection_m`, `peak_<component>_N`,
-    `time_above_threshold_s`), `impact` (`"soft"`/`"hard"`) and `valid`.
+    `time_above_threshold_s`), `impact` (`"soft"`/`"hard"`), `valid`, `in_velocity_range`
+    (20-150 m/s), `restitution_physical` (every half-sine `e` in `[0, 1]`), `status`
+    (`"ok"`/`"failed"`) and `error` (the solver's message, `""` where it succeeded).
 
-    **Raises:** `ConfigError` for an unknown input or a bad value (before any solve);
-    `SolveError` naming the cases whose solve failed. Warns `DurationWarning` for cases
-    still running at the end of `ts` and `ValidityWarning` for cases outside the validity range.
+    **Raises:** `ConfigError` for an unknown input, a bad value or an estimated memory
+    above the limit (before any solve); `SolveError` naming the cases whose solve failed
+    (with `failures = "raise"`). Warns `DurationWarning` for cases still running at the end
+    of `ts` and `ValidityWarning` for cases outside the validity range.
     """
     model = scenario.model
     if isinstance(names, str):
@@ -199,6 +229,8 @@ def evaluate_cases(
         _inputs.check_values(inp, values[:, j], model, field=f"names[{j}] = {inp.name!r}")
     if threshold is not None and not (np.isfinite(threshold) and threshold >= 0):
         raise ConfigError(f"threshold = {threshold!r}: must be a finite force >= 0 N")
+    if failures not in ("raise", "keep"):
+        raise ConfigError(f"failures = {failures!r}: must be 'raise' or 'keep'")
     ts = study_grid(scenario, inputs, values) if ts is None else _check_times(ts)
     velocity = _column(inputs, values, "velocity", scenario.velocity)
     n = values.shape[0]
@@ -209,6 +241,15 @@ def evaluate_cases(
     # Fewer cases than a chunk: pad to a power of two, so that few programs serve all small studies.
     n_dev = 1 if sharding is None else sharding.mesh.size
     chunk = min(chunk, n_dev * math.ceil(2 ** math.ceil(math.log2(n)) / n_dev))
+    check_memory(
+        model,
+        n,
+        ts.size,
+        chunk=chunk,
+        kept=1 if curves else 0,
+        max_memory=max_memory,
+        where=f"{where}the study's time grid: ",
+    )
     dtype = model.projectile.length.dtype
     xs = np.concatenate([values, velocity[:, None]], axis=1).astype(dtype)
     program = _program(inputs, is_uniform(ts), bool(curves))
@@ -226,15 +267,24 @@ def evaluate_cases(
         )
 
     outcome = result.pop("_result")
-    failed = ~np.asarray(diffrax.is_successful(outcome)) | ~result.pop("_finite")
-    running = result.pop("_running")
-    if np.any(failed):
+    finite = np.asarray(result.pop("_finite"))
+    failed = ~np.asarray(diffrax.is_successful(outcome)) | ~finite
+    running = result.pop("_running") & ~failed
+    if np.any(failed) and failures == "raise":
         reasons = failure_reasons(outcome, failed)
         raise SolveError(
             f"{where}the solve failed for {int(failed.sum())} of {n} cases: "
             f"{_describe(inputs, values, failed, index)}: {'; '.join(reasons) or 'non-finite force'}. Raise "
             "model.max_steps or loosen model.rtol if the step limit was hit; else check the inputs."
         )
+    error = np.full(n, "", dtype=object)
+    for i in np.flatnonzero(failed):
+        error[i] = "; ".join(failure_reasons(outcome, np.arange(n) == i)) or "non-finite force"
+    for key, column in result.items():
+        column = np.asarray(column)
+        if column.dtype.kind == "f":
+            mask = failed.reshape((n,) + (1,) * (column.ndim - 1))
+            result[key] = np.where(mask, np.nan, column)
     if np.any(running):
         warnings.warn(
             f"{where}{int(running.sum())} of {n} cases are still going on at the end of the simulated time "
@@ -242,16 +292,28 @@ def evaluate_cases(
             DurationWarning,
             stacklevel=2,
         )
-    impact, valid = classify_cases(scenario, inputs, values)
+    impact, valid, physical_e = _classified(scenario, inputs, values)
+    bad_e = ~physical_e
+    in_range = (velocity >= VELOCITY_RANGE[0]) & (velocity <= VELOCITY_RANGE[1])
     if not np.all(valid):
+        scope = [
+            f"{int(k)} outside the stated {VELOCITY_RANGE[0]:g}-{VELOCITY_RANGE[1]:g} m/s"
+            for k in [np.sum(~in_range)]
+            if k
+        ] + [f"{int(k)} with a half-sine restitution outside [0, 1]" for k in [np.sum(bad_e)] if k]
         warnings.warn(
-            f"{where}{int((~valid).sum())} of {n} cases are outside the validity range (MODEL.md section 3): "
+            f"{where}{int((~valid).sum())} of {n} cases are outside the validity range (MODEL.md section 3"
+            f"{'; ' + ', '.join(scope) if scope else ''}): "
             f"{_describe(inputs, values, ~valid, index)}; see dsm_jax.classify for the reasons",
             ValidityWarning,
             stacklevel=2,
         )
     result["impact"] = impact
     result["valid"] = valid
+    result["in_velocity_range"] = in_range
+    result["restitution_physical"] = ~bad_e
+    result["status"] = np.where(failed, "failed", "ok")
+    result["error"] = error.astype(str)
     if curves:
         result["ts"] = np.asarray(ts)
     return result

@@ -68,4 +68,43 @@ def run(args) -> int:
     )
     print(f"wrote {output}")
     write_plots(args, table)
-    return 0
+    return report_failures(table)
+
+
+#: Exit status of a sweep that wrote its table but had cases whose solve failed.
+FAILED_CASES = 3
+
+
+def report_failures(table, most: int = 10) -> int:
+    """Print the failed cases (by their inputs) to stderr; `FAILED_CASES` if any, else 0."""
+    import sys
+
+    import numpy as np
+
+    if "status" not in table:
+        return 0
+    failed = np.flatnonzero(table["status"] == "failed")
+    if failed.size == 0:
+        return 0
+    n = table["case_index"].size
+    skip = {"case_index", "case", "status", "error", "impact", "valid", "in_velocity_range"}
+    inputs = [k for k in table if k not in skip and not k.startswith(("peak_", "t_peak", "impulse"))]
+    inputs = inputs[: inputs.index("max_deflection_m")] if "max_deflection_m" in inputs else inputs
+    print(
+        f"error: the solve failed for {failed.size} of {n} cases (written as rows with status = failed, "
+        "NaN outputs and the solver's message in error):",
+        file=sys.stderr,
+    )
+    for i in failed[:most]:
+        values = ", ".join(f"{k} = {table[k][i]:.6g}" for k in inputs)
+        print(
+            f"  case {table['case_index'][i]} ({table['case'][i]}: {values}): {table['error'][i]}",
+            file=sys.stderr,
+        )
+    if failed.size > most:
+        print(f"  ... and {failed.size - most} more", file=sys.stderr)
+    print(
+        "  raise max_steps or loosen rtol in the study's [model] table (or the config's) and rerun",
+        file=sys.stderr,
+    )
+    return FAILED_CASES

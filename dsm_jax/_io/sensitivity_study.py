@@ -13,6 +13,9 @@ threshold = "20 kN"                 # optional: adds time_above_threshold_s
 samples = 1024                      # base sample N (a power of 2): N (d + 2) solves
 k_e = { low = "8000 kN/m", high = "16000 kN/m" }
 t_f = { distribution = "normal", mean = "0.107 ms", std = "0.01 ms" }
+
+[model]                             # optional: model options (a preset's too), e.g. max_steps
+max_steps = 8192
 ```
 
 Everything is checked here, in plain Python, before any solve: unknown keys or inputs,
@@ -164,7 +167,9 @@ def study_from_dict(data: dict, base: Path, source: Path | None = None) -> Sensi
     """Build a [`SensitivityStudy`][] from parsed TOML; relative paths are taken from `base`."""
     from .config import load_config, preset
 
-    check_keys(data, {"sensitivity"}, "file")
+    from .sweep_study import model_overrides
+
+    check_keys(data, {"sensitivity", "model"}, "file")
     if "sensitivity" not in data:
         raise ConfigError("sensitivity: missing table [sensitivity]")
     raw = data["sensitivity"]
@@ -178,6 +183,8 @@ def study_from_dict(data: dict, base: Path, source: Path | None = None) -> Sensi
         scenario = load_config(path)
     else:
         scenario = preset(raw["preset"])
+    # [model]: model options (as in an input file) for a preset or over the config's
+    ((_, scenario),) = model_overrides((("study", scenario),), data.get("model"))
     model = scenario.model
     names = raw.get("inputs")
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):

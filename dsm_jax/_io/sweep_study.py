@@ -12,6 +12,10 @@ gamma = { values = ["60 deg", "90 deg"] }
 method = "sobol"              # "sobol", "lhs" or "random"
 samples = 256
 "k_e[motor 1]" = { low = "5000 kN/m", high = "20000 kN/m" }
+
+[model]                       # optional: model options for every case (presets too)
+max_steps = 8192
+rtol = 1e-7
 ```
 
 Everything is checked in plain Python before any solve; errors name the key, the value and
@@ -31,7 +35,7 @@ import numpy as np
 from .._analysis import inputs as _inputs
 from .._analysis.sweep import study_grid
 from .._errors import ConfigError
-from .._solver.simulate import Scenario
+from .._solver.simulate import Scenario, check_memory
 from .._solver.summary import OUTPUTS
 from .outputs import check_file, write_with
 from .toml import check_keys, read_toml
@@ -189,14 +193,47 @@ def _sample(raw, inputs_of, where="sweep.sample"):
     return names, np.where(log, logged, linear)
 
 
+def model_overrides(scenarios, raw, where: str = "model"):
+    """The scenarios with the study's `[model]` options (as in an input file's `[model]`) applied.
+
+    Every key of an input file's `[model]` table but `burst_scale` and `mass_scale` (vary
+    those as inputs); checked by the model, naming `where`.
+    """
+    from .config import _model_options
+
+    if raw is None:
+        return scenarios
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where} = {raw!r}: must be a table of model options, e.g. max_steps = 8192")
+    scales = sorted({"burst_scale", "mass_scale"} & set(raw))
+    if scales:
+        raise ConfigError(
+            f"{where}.{scales[0]}: not an option of a study's [model]; vary it as an input (grid or sample)"
+        )
+    try:
+        options = _model_options(raw)
+    except ConfigError as err:
+        raise ConfigError(str(err).replace("model.", f"{where}.", 1)) from None
+    if not options:
+        return scenarios
+    out = []
+    for label, sc in scenarios:
+        try:
+            model = dataclasses.replace(sc.model, **options)
+        except (ConfigError, ValueError, TypeError) as err:
+            raise ConfigError(f"{where} ({label}): {err}") from None
+        out.append((label, sc.replace(model=model)))
+    return tuple(out)
+
+
 def sweep_from_dict(data: dict, base: Path = Path("."), source: Path | None = None) -> SweepStudy:
     """Build a [`SweepStudy`][] from a parsed study file (`base`: folder of relative paths)."""
-    check_keys(data, {"sweep"}, "study")
+    check_keys(data, {"sweep", "model"}, "study")
     if "sweep" not in data:
         raise ConfigError("study: missing [sweep] table")
     raw = data["sweep"]
     check_keys(raw, _SWEEP_KEYS, "sweep")
-    scenarios = _scenarios(raw, base)
+    scenarios = model_overrides(_scenarios(raw, base), data.get("model"))
 
     def inputs_of(name, where):
         resolved = [_inputs.resolve(name, sc.model, field=f"{where}.{name}") for _, sc in scenarios]
@@ -311,12 +348,17 @@ def run_sweep(
     progress: bool = False,
     backend: str = "local",
     address: str | None = None,
+    max_memory=None,
     **ray_options,
 ) -> dict[str, np.ndarray]:
     """Evaluate a study (or one shard of it) into a table of columns (numpy arrays).
 
     Columns: `case_index`, `case`, the inputs with units in their names (`velocity_m_s`
-    always), the summary outputs, `impact`, `valid`; with `curves`, also `ts` and `force`.
+    always), the summary outputs, `impact`, `valid`, `in_velocity_range`,
+    `restitution_physical`, `status` and `error`; with `curves`, also `ts` and `force`.
+    A case whose solve fails is kept as a row with NaN outputs, `status = "failed"` and the
+    solver's message in `error` (the local backend; `backend = "ray"` raises a `SolveError`).
+    `max_memory`: the memory guard's limit (see `evaluate_cases`), checked before any solve.
     `backend = "ray"` runs the chunks as tasks on a Ray cluster (`address`: see
     `dsm_jax._analysis.distributed.connect`; default a local instance on 127.0.0.1), with the
     same table as the local run; `ray_options` go to `evaluate_cases_ray` (`chunks_per_task`,
@@ -329,19 +371,32 @@ def run_sweep(
         raise ConfigError(f"{sorted(ray_options)}: options of backend = 'ray' only")
     if backend == "ray":
         with distributed.connect(address, cache_dir=ray_options.get("cache_dir")):
-            return _run_sweep(study, shard, progress, backend, address, ray_options)
-    return _run_sweep(study, shard, progress, backend, address, ray_options)
+            return _run_sweep(study, shard, progress, backend, address, ray_options, max_memory)
+    return _run_sweep(study, shard, progress, backend, address, ray_options, max_memory)
 
 
-def _run_sweep(study, shard, progress, backend, address, ray_options) -> dict[str, np.ndarray]:
+def _run_sweep(study, shard, progress, backend, address, ray_options, max_memory) -> dict[str, np.ndarray]:
     from .._analysis import distributed
 
-    ts = study_times(study)
     curves = (
         study.curves if study.curves is not None else bool(study.output and study.output.suffix == ".npz")
     )
     rows = study.values.shape[0]
     cases = shard_cases(study.n_cases, shard)
+    if study.duration is not None:  # the grid's size is known: the guard before building it
+        points = study.time_points or 2001
+        for _, sc in study.scenarios:
+            check_memory(
+                sc.model,
+                cases.size,
+                points,
+                chunk=study.chunk,
+                kept=1 if curves else 0,
+                max_memory=max_memory,
+                where=f"sweep.time_points = {points}: ",
+                output_bytes=8.0 * cases.size * points if curves else None,
+            )
+    ts = study_times(study)
     first = [_inputs.resolve(n, study.scenarios[0][1].model) for n in study.names]
     parts = []
     for k, (label, sc) in enumerate(study.scenarios):
@@ -360,7 +415,11 @@ def _run_sweep(study, shard, progress, backend, address, ray_options) -> dict[st
             curves=curves,
             progress=progress,
             index=mine,
-            **({"address": address, **ray_options} if backend == "ray" else {}),
+            **(
+                {"address": address, **ray_options}
+                if backend == "ray"
+                else {"failures": "keep", "max_memory": max_memory}
+            ),
         )
         table = {"case_index": mine, "case": np.full(mine.size, label)}
         for j, inp in enumerate(first):
@@ -381,7 +440,10 @@ def _run_sweep(study, shard, progress, backend, address, ray_options) -> dict[st
 
 def _order(keys) -> list[str]:
     """Columns in a fixed order: index, case, inputs, outputs, components, threshold, class."""
-    tail = ["time_above_threshold_s", "impact", "valid", "force"]
+    tail = [
+        "time_above_threshold_s", "impact", "valid", "in_velocity_range", "restitution_physical", "status",
+        "error", "force",
+    ]  # fmt: skip
     outputs = [k for k in OUTPUTS if k in keys]
     comps = sorted(k for k in keys if k.startswith("peak_") and k not in outputs)
     inputs = [k for k in keys if k not in {"case_index", "case", *outputs, *comps, *tail, "ts"}]
@@ -447,9 +509,9 @@ def read_table(path) -> dict[str, np.ndarray]:
         cells = [r[j] for r in body]
         if key == "case_index":
             table[key] = np.asarray(cells, dtype=int)
-        elif key in ("case", "impact"):
+        elif key in ("case", "impact", "status", "error"):
             table[key] = np.asarray(cells, dtype=str)
-        elif key == "valid":
+        elif key in ("valid", "in_velocity_range", "restitution_physical"):
             table[key] = np.asarray([c == "True" for c in cells])
         else:
             table[key] = np.asarray([float(c) if c else np.nan for c in cells])
