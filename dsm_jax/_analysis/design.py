@@ -20,13 +20,14 @@ maximum, and the result is the best design visited.
 import dataclasses
 import functools
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
 
-from .._errors import ConfigError
+from .._errors import ConfigError, SolveError
 from .._physics.classify import classify, warn_if_invalid
 from .._solver.simulate import Scenario, time_grid
 from .._solver.solve import solve
@@ -136,18 +137,20 @@ def _programs(inputs: tuple, inequality: bool, has_mass: bool, learning_rate: fl
 
     def force(u, model, velocity, low, high, ts):
         m, v = _inputs.apply(model, velocity, inputs, low + (high - low) * u)
-        return solve(m, v, ts, uniform=True).force
+        sol = solve(m, v, ts, uniform=True)
+        ok = diffrax.is_successful(sol.result) & jnp.all(jnp.isfinite(sol.force))
+        return sol.force, (ok, sol.result)
 
     def smooth_peak(u, model, velocity, low, high, ts, temperature):
-        f = force(u, model, velocity, low, high, ts)
-        return temperature * jax.nn.logsumexp(f / temperature), jnp.max(f)
+        f, status = force(u, model, velocity, low, high, ts)
+        return temperature * jax.nn.logsumexp(f / temperature), (jnp.max(f), status)
 
     def project(y, w, c):
         return _project(y, w, c, inequality, has_mass)
 
     @eqx.filter_jit
     def step(u, state, model, velocity, low, high, ts, temperature, w, c):
-        (smooth, peak), grad = jax.value_and_grad(smooth_peak, has_aux=True)(
+        (smooth, (peak, status)), grad = jax.value_and_grad(smooth_peak, has_aux=True)(
             u, model, velocity, low, high, ts, temperature
         )
         if has_mass:
@@ -160,9 +163,13 @@ def _programs(inputs: tuple, inequality: bool, has_mass: bool, learning_rate: fl
             grad = jnp.where(active, tangent, grad)
         # the objective in units of T: Adam is scale invariant, but its epsilon is not
         updates, state = optimiser.update(grad / temperature, state, u)
-        return project(optax.apply_updates(u, updates), w, c), state, smooth, peak
+        return project(optax.apply_updates(u, updates), w, c), state, smooth, peak, status
 
-    peak = eqx.filter_jit(lambda u, *args: jnp.max(force(u, *args)))
+    def peak_and_status(u, *args):
+        f, status = force(u, *args)
+        return jnp.max(f), status
+
+    peak = eqx.filter_jit(peak_and_status)
     return optimiser, step, eqx.filter_jit(project), peak
 
 
@@ -197,7 +204,7 @@ def minimise_peak_force(
 
     **Raises:** `ConfigError` before any solve: an input that is not a design input,
     bounds missing, inverted or breaking the input's rule, windows that may overlap, an
-    infeasible `total_mass`.
+    infeasible `total_mass`; `SolveError` naming the design whose solve failed.
     """
     model = scenario.model
     names = list(design_inputs)
@@ -259,12 +266,15 @@ def minimise_peak_force(
     args = [jnp.asarray(a, dtype) for a in (velocity, low, high, ts)]
     w, c = jnp.asarray(w, dtype), jnp.asarray(c, dtype)
     u = project(jnp.asarray((x0 - low) / (high - low), dtype), w, c)
-    temp = jnp.asarray(temperature * float(peak_of(u, model, *args)), dtype)
+    peak0, status = peak_of(u, model, *args)
+    _check_solve(status, names, low + (high - low) * np.asarray(u), velocity, scenario, "initial design")
+    temp = jnp.asarray(temperature * float(peak0), dtype)
     state = optimiser.init(u)
     visited, smooth_hist, peak_hist = [], [], []
-    for _ in range(steps):
+    for k in range(steps):
         visited.append(np.asarray(u))
-        u, state, smooth, peak = step(u, state, model, *args, temp, w, c)
+        u, state, smooth, peak, status = step(u, state, model, *args, temp, w, c)
+        _check_solve(status, names, low + (high - low) * visited[-1], velocity, scenario, f"step {k}")
         smooth_hist.append(float(smooth))
         peak_hist.append(float(peak))
     best = int(np.argmin(peak_hist))
@@ -285,6 +295,20 @@ def minimise_peak_force(
         temperature_N=float(temp),
         model=best_model,
         classification=_classified(best_model, scenario, velocity),
+    )
+
+
+def _check_solve(status, names, x, velocity, scenario: Scenario, when: str) -> None:
+    """A `SolveError` naming the design (its inputs) whose solve failed: never a result from it."""
+    ok, result = status
+    if bool(ok):
+        return
+    values = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, np.asarray(x).tolist(), strict=True))
+    reason = diffrax.RESULTS[result] if not bool(diffrax.is_successful(result)) else "non-finite force"
+    raise SolveError(
+        f"{scenario.name or 'scenario'}: the design study's solve failed at the {when} "
+        f"(v_i = {float(velocity):.6g} m/s; {values} [SI]): {reason or 'non-finite force'}. Raise "
+        "model.max_steps or narrow the bounds."
     )
 
 

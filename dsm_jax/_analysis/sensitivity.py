@@ -22,14 +22,15 @@ $$e_{kj} = \frac{p_j}{y_k} \frac{\partial y_k}{\partial p_j}$$
 import dataclasses
 import functools
 
+import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._errors import ConfigError
+from .._errors import ConfigError, SolveError
 from .._solver.batch import in_chunks
 from .._solver.compile import filter_jit
-from .._solver.simulate import Scenario, time_grid
+from .._solver.simulate import Scenario, failure_reasons, time_grid
 from .._solver.solve import solve
 from .._solver.summary import OUTPUTS, component_column, summarize
 from . import inputs as _inputs
@@ -133,11 +134,13 @@ def _compiled(inputs: tuple, with_threshold: bool):
 
     def outputs(x, model, velocity, ts, threshold):
         m, v = _inputs.apply(model, velocity, inputs, x)
-        return summarize(m, solve(m, v, ts, uniform=True), threshold if with_threshold else None)
+        sol = solve(m, v, ts, uniform=True)
+        y = summarize(m, sol, threshold if with_threshold else None)
+        return y, (y, sol.result, jnp.all(jnp.isfinite(sol.force)))
 
     def one(model, x, velocity, ts, threshold):
-        jac = jax.jacfwd(outputs)(x, model, velocity, ts, threshold)
-        return outputs(x, model, velocity, ts, threshold), jac
+        jac, (y, result, finite) = jax.jacfwd(outputs, has_aux=True)(x, model, velocity, ts, threshold)
+        return y, jac, result, finite
 
     batched = jax.vmap(one, in_axes=(None, 0, 0, None, None))
     return filter_jit(batched)
@@ -176,6 +179,24 @@ def _elasticity_notes(outputs, inputs, x, y, e) -> dict:
     return notes
 
 
+def _raise_failures(scenario, inputs, x, velocities, result, finite, model) -> None:
+    """A `SolveError` naming the velocities and input values whose solve (or derivative) failed."""
+    failed = ~np.asarray(diffrax.is_successful(result)) | ~finite
+    if not np.any(failed):
+        return
+    shown = []
+    for i in np.flatnonzero(failed)[:5]:
+        values = ", ".join(f"{inp.name} = {x[i, j]:.6g} {inp.unit}" for j, inp in enumerate(inputs))
+        shown.append(f"v_i = {velocities[i]:.6g} m/s ({values})")
+    more = f" and {int(failed.sum()) - 5} more" if failed.sum() > 5 else ""
+    reason = "; ".join(failure_reasons(result, failed)) or "non-finite force"
+    raise SolveError(
+        f"{scenario.name or 'scenario'}: the sensitivity solve failed at {int(failed.sum())} of "
+        f"{failed.size} velocities: {'; '.join(shown)}{more}: {reason}. No derivatives are reported; "
+        f"raise model.max_steps (used: {model.max_steps}) or check the inputs."
+    )
+
+
 def _run(scenario: Scenario, names, velocities: np.ndarray, ts, threshold, rtol, atol, chunk):
     model = scenario.model
     names = list(names)
@@ -200,6 +221,7 @@ def _run(scenario: Scenario, names, velocities: np.ndarray, ts, threshold, rtol,
     thr = jnp.asarray(0.0 if threshold is None else threshold, dtype=dtype)
     xs = (x.astype(dtype), velocities.astype(dtype))
     out = in_chunks(lambda b: fn(tuned, b[0], b[1], jts, thr), xs, chunk, host=True)
+    _raise_failures(scenario, inputs, x, velocities, out[2], np.asarray(out[3]), tuned)
     outputs = _output_names(model, threshold is not None)
     y = np.stack([out[0][o] for o in outputs], axis=-1)
     jac = np.stack([out[1][o] for o in outputs], axis=-2)
@@ -235,7 +257,8 @@ def local_sensitivity(
 
     **Returns:** a [`LocalSensitivity`][] with `velocity` of shape `()`.
 
-    **Raises:** `ConfigError` (unknown input, bad value) before any solve.
+    **Raises:** `ConfigError` (unknown input, bad value) before any solve; `SolveError`
+    naming the inputs when the solve fails (never derivatives of a failed solve).
     """
     v = scenario.velocity if velocity is None else velocity
     inputs, outputs, x, y, jac, e = _run(scenario, inputs, np.asarray([v]), ts, threshold, rtol, atol, 1)
