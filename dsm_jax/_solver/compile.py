@@ -6,6 +6,10 @@ that is the slower path: a batch of 1,000 substitute-structure curves on 2,001 p
 140 us a curve without it and 240 us with it, in one process (benchmarks/README.md). The
 option is set per program, through `jax.jit(..., compiler_options=...)`, never for the
 whole process, and only where the installed jaxlib knows it.
+
+The options are part of the key of JAX's persistent compilation cache (dsm_jax/_precision.py),
+serialised in a fixed order, so a program jitted with them is found again by the next
+process (tests/test_cache.py); the probe below is one such tiny cached program.
 """
 
 import functools
