@@ -23,6 +23,7 @@ nav:
       - Sweeps: sweeps.md
       - Sensitivities: sensitivity.md
   - Notebooks: notebooks/README.md
+  - Performance: performance.md
   - Benchmarks: benchmarks.md
   - API reference:
       - api/index.md
