@@ -1,6 +1,7 @@
 """The elastic-plastic contact law and geometric stacking (MODEL.md 9) against closed forms,
 the independent sharp reference (dsm_reference.sharp), conservation and finite differences."""
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -238,16 +239,20 @@ def _outputs(model, names, x, velocity, ts):
     resolved = [named.resolve(n, model) for n in names]
     m, v = named.apply(model, velocity, resolved, x)
     sol = dsm_jax.solve(m, v, ts)
+    # A failed solve (max_steps at these tolerances) would compare garbage: make it NaN.
+    ok = diffrax.is_successful(sol.result)
     if model.hard:
         # Against a moving target the end velocities (restitution) depend on its phase.
-        return jnp.stack([sol.flattening[0], sol.flattening[1], sol.contact_velocity[1]])
-    return jnp.stack([sol.flattening[0], sol.flattening[1], sol.contact_time[1], sol.restitution[0]])
+        out = [sol.flattening[0], sol.flattening[1], sol.contact_time[1], sol.target_displacement[-1]]
+    else:
+        out = [sol.flattening[0], sol.flattening[1], sol.contact_time[1], sol.restitution[0]]
+    return jnp.where(ok, jnp.stack(out), jnp.nan)
 
 
 @pytest.mark.parametrize("hard", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_gradients_of_the_new_inputs_match_central_differences(hard):
     target = plate_target() if hard else None
-    model = ep_substitute(target=target, rtol=1e-10, atol=1e-13)
+    model = ep_substitute(target=target, rtol=1e-10, atol=1e-13, max_steps=16384)
     model = eqx.tree_at(lambda m: m.stack_hardening, model, jnp.asarray(1.3))
     ts = np.linspace(0.0, 1.6e-3 if not hard else 2.5e-3, 4001)
     from dsm_jax._analysis import inputs as named
@@ -367,27 +372,3 @@ def test_calibration_takes_the_new_parameters_by_name():
     assert np.asarray(changed.projectile.components.yield_force).tolist() == [5e3, 7e3]
     with pytest.raises(dsm_jax.ConfigError, match="t_f belongs to the 'half-sine' law"):
         named.resolve("t_f[motor 1]", model)
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known defect: on the deformable target, reverse-mode derivatives of the stacked motor's "
-    "contact time (from its tau clock) and of the final target displacement w.r.t. stiffness miss "
-    "central differences by orders of magnitude (AD -9e-14 vs FD -4.8e-10 s/(N/m))",
-)
-def test_hard_impact_contact_time_gradient_of_a_stacked_body():
-    model = ep_substitute(target=plate_target(), rtol=1e-10, atol=1e-13)
-    ts = np.linspace(0.0, 2.5e-3, 4001)
-
-    def f(k):
-        from dsm_jax._analysis import inputs as named
-
-        m, v = named.apply(model, jnp.asarray(100.0), [named.resolve("stiffness", model)], [k])
-        sol = dsm_jax.solve(m, v, ts)
-        return jnp.stack([sol.contact_time[1], sol.target_displacement[-1]])
-
-    k0, h = 1e8, 1e4
-    ad = np.asarray(jax.jacrev(jax.jit(f))(jnp.asarray(k0)))
-    fd = (np.asarray(f(jnp.asarray(k0 + h))) - np.asarray(f(jnp.asarray(k0 - h)))) / (2 * h)
-    np.testing.assert_allclose(ad, fd, rtol=2e-3)
