@@ -29,6 +29,8 @@ from dsm_reference.sharp import sharp_simulate  # noqa: E402
 from tests.helpers import case_from_model  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
+CONTACT_LAW = "substitute_rigid_k6_elastic_plastic"
+JOINT_STUDY = ROOT / "calibration" / "substitute_ep_joint.toml"
 TS = np.linspace(0.0, 1.5e-3, 2001)
 
 
@@ -50,6 +52,97 @@ def best_interleaved(fns, repeats):
             jax.block_until_ready(fn())
             times[name].append(time.perf_counter() - t)
     return {name: min(ts) for name, ts in times.items()}
+
+
+def contact_law(quick: bool) -> str:
+    """The substitute structure with the contact law (MODEL.md 9) against the half-sine model,
+    in this process: batch throughput, the gradient against the forward solve, one joint
+    calibration (three curves) as a fresh process, compile included."""
+    import subprocess
+    import sys
+    import tempfile
+
+    half = dsm_jax.load_config(EXAMPLE).model
+    law = dsm_jax.preset(CONTACT_LAW).model
+    ts = jnp.asarray(TS)
+    n = 256 if quick else 1024
+    vs = jnp.linspace(85.0, 150.0, n)
+    solvers = {"half-sine": dsm_jax.force_solver(half, ts), "contact law": dsm_jax.force_solver(law, ts)}
+    for solver in solvers.values():
+        jax.block_until_ready(solver(vs))
+    batch = best_interleaved({k: (lambda s=s: s(vs)) for k, s in solvers.items()}, 3)
+    steps = {
+        k: int(dsm_jax.solve(m, jnp.asarray(107.4), ts).num_steps)
+        for k, m in (("half-sine", half), ("contact law", law))
+    }
+
+    weights = jnp.asarray(np.sin(np.linspace(0, np.pi, TS.size)))
+    chosen = lambda m: (  # noqa: E731
+        m.projectile.components.stiffness,
+        m.projectile.components.yield_force,
+        m.projectile.components.hardening,
+        m.stack_hardening,
+    )
+    arrays, static = eqx.partition(law, eqx.is_array)
+
+    def functional(params, arrays, v):
+        m = eqx.tree_at(chosen, eqx.combine(arrays, static), params)
+        return jnp.sum(dsm_jax.solve(m, v, ts, uniform=True).force * weights)
+
+    jit = functools.partial(jax.jit, compiler_options=dsm_jax.compiler_options())
+    params = chosen(law)
+    v_one, v_batch = jnp.asarray(101.0), jnp.linspace(85.0, 150.0, 64 if quick else 256)
+    programs = {
+        "fwd": (jit(functional), v_one),
+        "rev": (jit(jax.grad(functional)), v_one),
+        "fwd_b": (jit(jax.vmap(functional, in_axes=(None, None, 0))), v_batch),
+        "rev_b": (jit(jax.vmap(jax.grad(functional), in_axes=(None, None, 0))), v_batch),
+    }
+    calls = {k: (lambda fn=fn, v=v: fn(params, arrays, v)) for k, (fn, v) in programs.items()}
+    for call in calls.values():
+        jax.block_until_ready(call())
+    timed = best_interleaved({k: calls[k] for k in ("fwd", "rev")}, 50) | best_interleaved(
+        {k: calls[k] for k in ("fwd_b", "rev_b")}, 3
+    )
+
+    with tempfile.TemporaryDirectory() as out:
+        t = time.perf_counter()
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "dsm_jax._cli.main",
+                "calibrate",
+                str(JOINT_STUDY),
+                "--output",
+                out,
+                "--force",
+            ],
+            check=True,
+            capture_output=True,
+            cwd=ROOT,
+        )
+        t_calibrate = time.perf_counter() - t
+    per = {k: batch[k] / n for k in batch}
+    return "\n".join(
+        [
+            f"Substitute structure at 85-150 m/s, {TS.size} output points, `force_solver` batch of {n:,}:",
+            "",
+            "| model | time per curve | steps at 107.4 m/s | vs half-sine |",
+            "|---|---:|---:|---:|",
+            *(
+                f"| {k} | {per[k] * 1e6:,.0f} µs | {steps[k]} | {per[k] / per['half-sine']:.2f}x |"
+                for k in per
+            ),
+            "",
+            f"- gradient w.r.t. (k_el of both motors, F_y, k_p, stack_hardening), reverse mode: one "
+            f"curve {timed['rev'] * 1e3:.2f} ms against {timed['fwd'] * 1e3:.2f} ms forward, "
+            f"**{timed['rev'] / timed['fwd']:.2f}x**; in a batch of {v_batch.size} "
+            f"{timed['rev_b'] / timed['fwd_b']:.2f}x",
+            f"- one joint calibration (calibration/substitute_ep_joint.toml: three curves, 4 starts), "
+            f"a fresh `dsm-jax calibrate` process, compile included: {t_calibrate:.1f} s wall",
+        ]
+    )
 
 
 def main():
@@ -191,8 +284,13 @@ def main():
     ]
     table = "\n".join(lines)
     print(table)
+    law_table = contact_law(args.quick)
+    print(law_table)
     if args.write:
         write_section("core", table, "Core model (`python -m benchmarks.bench_core --write`)")
+        write_section(
+            "core-contact-law", law_table, "Contact law (`python -m benchmarks.bench_core --write`)"
+        )
 
 
 if __name__ == "__main__":
