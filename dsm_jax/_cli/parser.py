@@ -54,6 +54,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("study", help="study file (TOML)")
     p.add_argument("--output", help="output folder (default: the study's output)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    p.add_argument(
+        "--posterior",
+        action="store_true",
+        help='also sample the Bayesian posterior (NUTS; as [fit] method = "nuts"): pip install "dsm-jax[posterior]"',
+    )
 
     p = sub.add_parser("sweep", help="batched predictions over a grid or sample of inputs (CSV or .npz)")
     p.add_argument("study", help="sweep study file (TOML, [sweep] table)")

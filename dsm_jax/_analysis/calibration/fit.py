@@ -580,7 +580,7 @@ def _honesty(result: CalibrationResult, study: Study, curves, scenarios) -> None
                 "non-conservative for sizing"
             )
     for label, p in result.parameters.items():
-        if p.get("identifiability"):
+        if str(p.get("identifiability", "")).startswith("not identifiable"):
             result.warnings.append(f"{label}: {p['identifiability']}")
     if result.correlation is not None:
         labels, m = result.correlation["labels"], np.asarray(result.correlation["matrix"])
