@@ -39,6 +39,27 @@ class Steps(eqx.Module):
     result: diffrax.RESULTS
 
 
+#: Largest step [scaled time, L / v_i] while the simulated time is short: 5 % of the time the
+#: projectile takes to travel its length, so that no step jumps a component's contact.
+DTMAX = 0.05
+#: Share of `max_steps` the largest step may use up over the whole simulated time.
+DTMAX_SHARE = 0.25
+
+
+def step_limit(t1, max_steps: int):
+    """Largest step (scaled time) of a solve to `t1` (scaled): `DTMAX`, or longer where the
+    simulated time is long (a small drone, a high velocity, a long duration), so that steps of
+    the largest size over the whole of `[0, t1]` take at most `DTMAX_SHARE * max_steps`.
+
+    A fixed `DTMAX` needs `t1 / DTMAX = 20 duration v_i / L` steps: 1,200 for a 50 mm drone
+    at 200 m/s for 15 ms, above the default 1,024. The longer limit only applies where
+    `t1 > DTMAX_SHARE * max_steps * DTMAX` (12.8 with the default 1,024: 12.8 times the
+    projectile's travel time over its length), mostly after the crush, where the state
+    varies slowly and the error control sets the steps anyway.
+    """
+    return jnp.maximum(DTMAX, t1 / (DTMAX_SHARE * max_steps))
+
+
 def _diffeqsolve(model: DroneStrikeModel, x0, args, t1, n_rates: int, adjoint) -> Steps:
     weights = model.error_weights().astype(x0.dtype)
 
@@ -62,7 +83,7 @@ def _diffeqsolve(model: DroneStrikeModel, x0, args, t1, n_rates: int, adjoint) -
             atol=model.atol,
             pcoeff=model.pcoeff,
             icoeff=model.icoeff,
-            dtmax=0.05,
+            dtmax=step_limit(t1, model.max_steps),
             norm=error_norm,
         ),
         max_steps=model.max_steps,
