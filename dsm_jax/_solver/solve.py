@@ -30,16 +30,24 @@ class ImpactSolution(eqx.Module):
       (NaN where `reached` is false: the crush front never got there in the simulated time).
       Soft impact: `t0_i` is where `s(t)` crosses the component's start (less its offset) on
       the cubic interpolant of the solver's steps; hard impact: from the integrated `tau_i`.
-    - `crush_end_time` [s]: first output time with `v <= 0` or `s >= L`, when the rear
-      part stopped or was used up (NaN if not within `ts`).
-    - `peak_force` [N], `peak_time` [s], `impulse` [N s] (trapezoid over `ts`),
-      `max_deflection` [m].
+    - `crush_end_time` [s]: first output time with `v <= 0`, `s >= L` or the crush latch
+      `z` set (`z > smoothing L / v_i`; at `smoothing = 0` the rear part can stop one
+      solver rounding above `v = 0`), when the rear part stopped or was used up (NaN if
+      not within `ts`).
+    - `peak_force` [N], `peak_time` [s]: the force's maximum on the interpolant of the
+      solver's steps, near the grid maximum (a Newton refinement; at a kink or jump the
+      largest of a finer sampling), so that they and their derivatives are those of the
+      peak, not of the nearest sample.
+    - `impulse` [N s]: `integral of P dt` over `[ts[0], ts[-1]]`: the half-sine pulses in
+      closed form, the rest by Gauss-Legendre quadrature on each solver step.
+    - `max_deflection` [m]: the maximum of `y` on the interpolant, like the peak force.
     - `restitution`: coefficient of restitution of each component: implied by `k_e, t_f`
       for a half-sine pulse; for an elastic-plastic body its separation velocity over its
       approach velocity (relative to what it meets; NaN if still in contact at `ts[-1]`).
     - `component_peak` [N]: each component's peak axial force: `V_i sqrt(k_e m_i)` for a
-      half-sine pulse, the largest force at its front on `ts` for an elastic-plastic body
-      (on the target, or on the body it stacks on); 0 where not reached.
+      half-sine pulse, the largest force at its front for an elastic-plastic body (on the
+      target, or on the body it stacks on; on the interpolant, like the peak force); 0
+      where not reached.
     - `flattening` [m]: permanent flattening of each elastic-plastic contact at `ts[-1]`
       (`h - F_env(h) / k_u`, MODEL.md 9.1); NaN for half-sine components.
     - `result`: the diffrax result code; `num_steps`: accepted solver steps.
@@ -150,6 +158,95 @@ def _crossing_times(t_steps, n_saved, s_steps, ds_steps, thresholds):
     return t0, reached
 
 
+#: Sub-samples per output interval searched for a maximum, and Newton iterations after it.
+_SUBSAMPLES = 8
+_NEWTON = 3
+#: Gauss-Legendre nodes per solver step of the impulse quadrature.
+_GAUSS_ORDER = 5
+
+
+def _local_max(g, ts, i):
+    """The maximum of `g(t)` on `[ts[i-1], ts[i+1]]` and its time (`g`: times -> values).
+
+    `ts[i]` is the grid maximum. The interval is sampled `2 * _SUBSAMPLES` times finer,
+    then Newton's method on `g'` (derivatives by `jvp` in `t`) refines the best sample
+    within its two neighbours. An interior maximum (`g'' < 0`, Newton inside the bracket)
+    is differentiated as one: the value at the fixed optimum time (its derivative is the
+    partial one, `g' = 0`), the time by the implicit function, `dt* = -d(g') / g''`. Where
+    the maximum sits at a kink or jump (a pulse start, a burst-load step, `t = 0`), the
+    best sample is taken, at a fixed time.
+    """
+    n = ts.shape[0]
+    lo, hi = ts[jnp.maximum(i - 1, 0)], ts[jnp.minimum(i + 1, n - 1)]
+    m = 2 * _SUBSAMPLES
+    grid = jax.lax.stop_gradient(lo + (hi - lo) * jnp.linspace(0.0, 1.0, m + 1, dtype=ts.dtype))
+    values = g(grid)
+    j = jnp.argmax(values)
+    a, b = grid[jnp.maximum(j - 1, 0)], grid[jnp.minimum(j + 1, m)]
+
+    def one(t):
+        return g(t[None])[0]
+
+    def slopes(t):
+        def first(t):
+            return jax.jvp(one, (t,), (jnp.ones_like(t),))[1]
+
+        return jax.jvp(first, (t,), (jnp.ones_like(t),))
+
+    t = grid[j]
+    for _ in range(_NEWTON):
+        g1, g2 = slopes(t)
+        t = jax.lax.stop_gradient(jnp.clip(t - g1 / jnp.where(g2 < 0, g2, -jnp.inf), a, b))
+    g1, g2 = slopes(t)
+    interior = (g2 < 0) & (t > a) & (t < b) & (jnp.abs(g1) * (b - a) <= 1e-6 * jnp.abs(values[j]) + 1e-300)
+    interior = jax.lax.stop_gradient(interior & (one(t) >= values[j]))
+    t_star = jax.lax.stop_gradient(jnp.where(interior, t, grid[j]))
+    value = one(t_star)
+    g1, g2 = slopes(t_star)
+    curvature = jax.lax.stop_gradient(jnp.where(interior, g2, -1.0))
+    time = jnp.where(interior, t_star - g1 / curvature, t_star)
+    return value, time
+
+
+def _pulse_integral(model, phase_lo, phase_hi, V):
+    """Integral [N s] of each half-sine pulse between the phases `tau / t_f` given (closed form,
+    0 for elastic-plastic components)."""
+    comp = model.projectile.components
+    amplitude = V * jnp.sqrt(comp.stiffness * comp.mass)
+    lo, hi = jnp.clip(phase_lo, 0.0, 1.0), jnp.clip(phase_hi, 0.0, 1.0)
+    area = amplitude * comp.duration / jnp.pi * (jnp.cos(jnp.pi * lo) - jnp.cos(jnp.pi * hi))
+    return jnp.where(comp.half_sine, area, 0.0)
+
+
+def _impulse(model, force_at, states_at, t_steps, n_saved, time, ts, t0, V):
+    """`integral of P dt` over `[ts[0], ts[-1]]` [N s], from the solution itself.
+
+    The half-sine pulses by their closed form (soft impact: in `t - t0_i`; hard impact: in
+    the integrated `tau_i`, `V_i` being fixed once in contact); the rest of the force (crush
+    load, elastic-plastic bodies) by Gauss-Legendre quadrature of the cubic interpolant on
+    each solver step. The steps resolve the switches of the crush load and the bodies (they
+    are in the equations of motion), so each step's integrand is smooth and the impulse
+    moves smoothly with the inputs, unlike a sum over output samples.
+    """
+    valid = jnp.arange(t_steps.shape[0]) < n_saved
+    t = jnp.where(valid, t_steps, t_steps[n_saved - 1]) * time
+    lo, hi = jnp.clip(t[:-1], ts[0], ts[-1]), jnp.clip(t[1:], ts[0], ts[-1])
+    nodes, weights = np.polynomial.legendre.leggauss(_GAUSS_ORDER)
+    half = 0.5 * (hi - lo)[:, None]
+    tq = 0.5 * (lo + hi)[:, None] + half * jnp.asarray(nodes, ts.dtype)
+    rest = jnp.sum(
+        half * jnp.asarray(weights, ts.dtype) * force_at(tq.ravel(), pulses=False).reshape(tq.shape)
+    )
+    duration = model.projectile.components.duration
+    if model.hard:
+        n, k = model.n_components, 5 + 3 * model.n_bodies
+        tau = states_at(jnp.stack([ts[0], ts[-1]]))[:, k : k + n]
+        phases = tau[0] / duration, tau[1] / duration
+    else:
+        phases = (ts[0] - t0) / duration, (ts[-1] - t0) / duration
+    return rest + model.target.normal_factor() * jnp.sum(_pulse_integral(model, *phases, V))
+
+
 def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> ImpactSolution:
     """Solve one impact: pure, differentiable, `jit`- and `vmap`-able.
 
@@ -198,22 +295,63 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
     tq = ts / time
     states = _hermite(t_steps, n_saved, x_steps, dx_steps, tq, uniform) * scale[:n_interp]
     p, r, d = (states[:, k + j * b : k + (j + 1) * b] for j in range(3))
+
+    def states_at(t):
+        """Physical states at the physical times `t`, on the interpolant of the steps."""
+        return _hermite(t_steps, n_saved, x_steps, dx_steps, t / time) * scale[:n_interp]
+
     if model.hard:
+        no_pulse = jnp.ones(n_interp, dtype).at[k + 3 * b + n :].set(0.0)
+
+        def force_at(t, pulses=True):
+            x = states_at(t)
+            return jax.vmap(model.force, in_axes=(0, None))(x if pulses else x * no_pulse, velocity)
+
         force = jax.vmap(model.force, in_axes=(0, None))(states, velocity)
-        s, v = states[:, 0], states[:, 1] - model.target.normal_factor() * states[:, 3]
+        s, v, z = states[:, 0], states[:, 1] - model.target.normal_factor() * states[:, 3], states[:, 4]
         y = states[:, 2]
     else:
+
+        def force_at(t, pulses=True):
+            x = states_at(t)
+            pp, dd = x[:, k : k + b], x[:, k + 2 * b : k + 3 * b]
+            amp = V_end if pulses else jnp.zeros_like(V_end)
+            return jax.vmap(model.soft_force, in_axes=(0, 0, 0, 0, 0, 0, None, None, None))(
+                x[:, 0], x[:, 1], x[:, 2], pp, dd, t, t0, amp, velocity
+            )
+
         s, v, z = states[:, 0], states[:, 1], states[:, 2]
         force = jax.vmap(model.soft_force, in_axes=(0, 0, 0, 0, 0, 0, None, None, None))(
             s, v, z, p, d, ts, t0, V_end, velocity
         )
         y = jnp.zeros_like(ts)
-    ended = (v <= 0) | (s >= model.projectile.length)
+    # The crush has ended where the rear part stopped or was used up, or where the latch z
+    # (time since the end) has saturated: at smoothing 0 the rear part can stop at v = +1e-9
+    # m/s, one solver rounding above 0, with the latch already set (z > 0).
+    latched = z > model.smoothing * model.projectile.length / velocity
+    ended = (v <= 0) | (s >= model.projectile.length) | latched
     crush_end = jnp.where(jnp.any(ended), ts[jnp.argmax(ended)], jnp.nan)
-    i_peak = jnp.argmax(force)
+    peak_force, peak_time = _local_max(force_at, ts, jnp.argmax(force))
+    if model.hard:
+        max_deflection = _local_max(lambda t: states_at(t)[:, 2], ts, jnp.argmax(y))[0]
+    else:
+        max_deflection = jnp.max(y)
+    impulse = _impulse(model, force_at, states_at, t_steps, n_saved, time, ts, t0, V_end)
     peak, restitution, flattening = _component_diagnostics(
         model, reached, V_end, x_end, p, d, t_steps, n_saved, x_steps, dx_steps, t0 / time, scale
     )
+    if b:
+        # Each body's peak force on the interpolant, around its largest force on the grid.
+        comp_idx = model.projectile.components.elastic_plastic
+        forces = jax.vmap(model.body_forces)(p, d)
+        for m, i in enumerate(comp_idx):
+
+            def body_force(t, m=m):
+                x = states_at(t)
+                return jax.vmap(model.body_forces)(x[:, k : k + b], x[:, k + 2 * b : k + 3 * b])[:, m]
+
+            value = _local_max(body_force, ts, jnp.argmax(forces[:, m]))[0]
+            peak = peak.at[i].set(jnp.where(reached[i], value, 0.0))
     return ImpactSolution(
         ts=ts,
         force=force,
@@ -224,10 +362,10 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
         contact_velocity=jnp.where(reached, V_end, jnp.nan),
         reached=reached,
         crush_end_time=crush_end,
-        peak_force=force[i_peak],
-        peak_time=ts[i_peak],
-        impulse=jnp.trapezoid(force, ts),
-        max_deflection=jnp.max(y),
+        peak_force=peak_force,
+        peak_time=peak_time,
+        impulse=impulse,
+        max_deflection=max_deflection,
         restitution=restitution,
         component_peak=peak,
         flattening=flattening,

@@ -17,10 +17,12 @@ def component_column(name: str) -> str:
 def summarize(model: DroneStrikeModel, sol: ImpactSolution, threshold=None) -> dict:
     """Scalar outputs of one solution (traceable; SI units in the keys).
 
-    - `peak_force_N`, `t_peak_s`, `impulse_Ns`, `max_deflection_m` (0 on a rigid target);
+    - `peak_force_N`, `t_peak_s`, `impulse_Ns`, `max_deflection_m` (0 on a rigid target):
+      from the solution's interpolant, not the output samples (see [`ImpactSolution`][]),
+      so that their derivatives are those of the physics;
     - `peak_<component>_N`: the normal peak of each component's force, `f V_i sqrt(k_e m_i)`
       for a half-sine pulse, the largest contact force at an elastic-plastic body's front
-      (0 where the crush front never reached it);
+      on the interpolant (0 where the crush front never reached it);
     - `time_above_threshold_s` when `threshold` [N] is given: time with `P > threshold`
       on the output grid.
     """
