@@ -254,7 +254,7 @@ def _pieces(length, segments: Sequence[Segment], distribution: Distribution | No
         _check.require(seg.start >= 0, f"{f}.start", seg.start, "must be >= 0 (the nose)")
         _check.require(seg.end > seg.start, f"{f}.end", seg.end, f"must be > start = {seg.start:.6g} m")
         _check.require(
-            seg.end <= length * (1 + 1e-12),
+            seg.end <= length * (1 + GEOMETRY_TOL),
             f"{f}.end",
             seg.end,
             f"must be <= the projectile length {length:.6g} m",
@@ -275,9 +275,9 @@ def _pieces(length, segments: Sequence[Segment], distribution: Distribution | No
                 arr.shape == s.shape, f"{f}.{key}", arr, f"must have as many values as s ({s.size})"
             )
             _check.non_negative(f"{f}.{key}", arr)
-        _check.require(_check.close(s[0], 0.0), f"{f}.s", s, "must start at 0 (the nose)")
+        _check.require(abs(s[0]) <= GEOMETRY_TOL * length, f"{f}.s", s, "must start at 0 (the nose)")
         _check.require(
-            _check.close(s[-1], length),
+            abs(s[-1] - length) <= GEOMETRY_TOL * length,
             f"{f}.s",
             s,
             f"must end at the projectile length {length:.6g} m",
@@ -291,6 +291,9 @@ def _pieces(length, segments: Sequence[Segment], distribution: Distribution | No
 
 
 CONTACT_LAWS = ("half-sine", "elastic-plastic")
+#: Geometric comparisons (windows, segment and table ends against L) hold to this share of
+#: the projectile length L: positions from mixed units ("1.1 cm", "11 mm") differ by rounding.
+GEOMETRY_TOL = 1e-9
 _PLASTIC_KEYS = ("yield_force", "hardening", "unloading_stiffness", "hardening_exponent")
 
 
@@ -349,7 +352,7 @@ def _components(length, components: Sequence[Component]) -> Components:
         _check.require(c.start >= 0, f"{f}.start", c.start, "must be >= 0 (the nose)")
         _check.require(c.end > c.start, f"{f}.end", c.end, f"must be > start = {c.start:.6g} m")
         _check.require(
-            c.end <= length * (1 + 1e-12),
+            c.end <= length * (1 + GEOMETRY_TOL),
             f"{f}.end",
             c.end,
             f"the window must lie inside the projectile (length {length:.6g} m)",
@@ -361,7 +364,7 @@ def _components(length, components: Sequence[Component]) -> Components:
             _check.non_negative(f"{f}.plastic_offset", c.plastic_offset)
         if i > 0:
             prev = components[i - 1]
-            tol = 1e-9 * length  # windows from mixed units ("1.1 cm", "11 mm") meet to rounding
+            tol = GEOMETRY_TOL * length  # windows from mixed units ("1.1 cm", "11 mm") meet to rounding
             _check.require(
                 c.start >= prev.start - tol,
                 f"{f}.start",
