@@ -1,0 +1,193 @@
+"""Random valid drones (Hypothesis, issue 15): finite results or a SolveError, momentum, sharp reference.
+
+Every drawn projectile is valid by construction: fragmenting segments and/or a tabulated
+distribution, 0-3 components (half-sine with a restitution in (0, 1), or elastic-plastic),
+offset or geometric stacking, rigid or deformable targets, 20-150 m/s. Positions are drawn in
+whole millimetres and written either in metres from mm or from cm (`11 mm` and `1.1 cm`
+differ by rounding), so that geometric checks must use a tolerance relative to L.
+
+- `simulate` at default settings gives finite curves and diagnostics, or raises `SolveError`
+  (never a silent NaN, never another exception).
+- Soft impact (rigid target, normal incidence, no stacking), impact over within the grid:
+  the impulse equals the momentum given up, `M v_i + sum_i e_i m_i V_i` (each reached
+  component leaves with `-e_i V_i`; all other mass is stopped).
+- A few drones against the sharp, event-based reference (dsm_reference/sharp.py).
+
+Default suite: 6 drones (and 2 against the reference: each new structure compiles, 20-50 s on a
+loaded 2-core VM); `-m slow`: 1,000 (and 50).
+"""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import dsm_jax
+from dsm_reference.sharp import sharp_simulate
+from tests.helpers import case_from_model, error_within_one_sample
+
+FAST = settings(
+    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+SLOW = settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def metres(draw, mm: int) -> float:
+    """`mm` millimetres in metres, from "mm" or from "cm" (the two round differently)."""
+    return mm * 1e-3 if draw(st.booleans()) else (mm / 10) * 1e-2
+
+
+@st.composite
+def drones(draw, rigid=None, stacking=None, components=(0, 3)):
+    """`(Scenario, info)` of a random valid drone; `info` says what was drawn."""
+    length_mm = draw(st.integers(50, 400))
+    length = metres(draw, length_mm)
+    use_segments = draw(st.booleans())
+    use_table = draw(st.booleans()) or not use_segments
+    segments = []
+    if use_segments:
+        cuts = sorted(draw(st.sets(st.integers(1, length_mm - 1), max_size=2)))
+        edges = [0, *cuts, length_mm]
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            mass = draw(st.floats(1e-3, 0.3)) * (b - a) / length_mm
+            segments.append(
+                dsm_jax.Segment(metres(draw, a), metres(draw, b), mass, draw(st.floats(50, 3000)))
+            )
+    distribution = None
+    if use_table:
+        n = draw(st.integers(2, 5))
+        inner = sorted(draw(st.sets(st.integers(1, length_mm - 1), min_size=n - 2, max_size=n - 2)))
+        s = [0.0, *[metres(draw, x) for x in inner], length]
+        mu = [draw(st.floats(0.01, 2.0)) for _ in s]  # kg/m
+        pc = [draw(st.floats(20, 3000)) for _ in s]  # N
+        distribution = dsm_jax.Distribution(s=s, mass_per_length=mu, burst_load=pc)
+    count = draw(st.integers(*components))
+    stations = sorted(draw(st.sets(st.integers(0, length_mm), min_size=2 * count, max_size=2 * count)))
+    comps, stack = [], draw(st.sampled_from(["offset", "geometric"])) if stacking is None else stacking
+    for i in range(count):
+        a, b = stations[2 * i], stations[2 * i + 1]
+        if i and draw(st.booleans()):  # touching windows: this one starts where the last ended
+            a = stations[2 * i - 1]
+        mass = draw(st.floats(5e-3, 0.2))
+        k = draw(st.floats(1e6, 5e7))
+        law = draw(st.sampled_from(["half-sine", "elastic-plastic"]))
+        stacks_on = comps[-1].name if comps and draw(st.booleans()) else None
+        if stack == "geometric" and stacks_on and (law, comps[-1].contact) != ("elastic-plastic",) * 2:
+            stacks_on = None  # geometric stacking: both bodies of a pair elastic-plastic
+        extra = {}
+        if law == "half-sine":
+            e = draw(st.floats(0.05, 0.95))
+            extra["contact_duration"] = (1 + e) * math.pi / 2 * math.sqrt(mass / k)
+        else:
+            extra["yield_force"] = draw(st.floats(0.05, 0.5)) * k * 1e-3  # yields within 0.05-0.5 mm
+            extra["hardening"] = draw(st.floats(0.0, 0.5)) * k
+            if draw(st.booleans()):
+                extra["unloading_stiffness"] = draw(st.floats(1.0, 3.0)) * k
+            if draw(st.booleans()):
+                extra["hardening_exponent"] = draw(st.floats(0.5, 2.0))
+        comps.append(
+            dsm_jax.Component(
+                name=f"c{i}",
+                start=metres(draw, a),
+                end=metres(draw, b),
+                mass=mass,
+                stiffness=k,
+                contact=law,
+                stacks_on=stacks_on,
+                **extra,
+            )
+        )
+    projectile = dsm_jax.make_projectile(length, segments, distribution, comps, name="random drone")
+    on_rigid = draw(st.booleans()) if rigid is None else rigid
+    if on_rigid:
+        target = dsm_jax.RigidTarget()
+    else:
+        target = dsm_jax.DeformableTarget(
+            mass=draw(st.floats(0.2, 20.0)),
+            stiffness=draw(st.floats(1e5, 1e7)),
+            damping=draw(st.floats(0, 200)),
+        )
+    stacked = any(c.stacks_on for c in comps)
+    geometric = stacked and stack == "geometric"
+    x_plas = 0.0 if geometric else metres(draw, draw(st.integers(0, 10)))  # geometric: no x_plas
+    stacking = "geometric" if geometric else "offset"
+    model = dsm_jax.DroneStrikeModel(projectile, target, stacking=stacking, x_plas=x_plas)
+    velocity = draw(st.floats(20.0, 150.0))
+    info = {"rigid": on_rigid, "stacked": stacked, "components": comps}
+    return dsm_jax.Scenario(model=model, velocity=velocity, name="random drone"), info
+
+
+def solved(scenario):
+    """The prediction (or None after a SolveError) and whether the impact ran past the grid."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            p = dsm_jax.simulate(scenario)
+        except dsm_jax.SolveError:
+            return None, True
+    running = any(issubclass(w.category, dsm_jax.DurationWarning) for w in caught)
+    return p, running
+
+
+def check_finite(p) -> None:
+    assert np.all(np.isfinite(p.force)), "silent NaN in the force"
+    for key in ("peak_force", "peak_time", "impulse", "max_deflection"):
+        assert np.isfinite(getattr(p, key)), key
+    reached = np.asarray(p.reached)
+    assert np.all(np.isfinite(np.asarray(p.contact_time)[reached]))
+    assert np.all(np.isfinite(np.asarray(p.component_peak)))
+
+
+def check_drone(scenario, info) -> None:
+    p, running = solved(scenario)
+    if p is None:
+        return  # a SolveError is an allowed outcome here (counted by the slow study, issue 15)
+    check_finite(p)
+    if info["rigid"] and not info["stacked"] and not running:
+        model = scenario.model
+        reached = np.asarray(p.reached)
+        e = np.asarray(p.restitution)
+        m = np.asarray(model.projectile.components.mass)
+        V = np.asarray(p.contact_velocity)
+        rebound = float(np.sum(np.where(reached, e * m * V, 0.0))) if m.size else 0.0
+        given_up = float(model.projectile.total_mass) * scenario.velocity + rebound
+        assert float(p.impulse) == pytest.approx(given_up, rel=5e-3), (float(p.impulse), given_up)
+
+
+@FAST
+@given(drones())
+def test_random_drones(drone):
+    check_drone(*drone)
+
+
+@pytest.mark.slow
+@SLOW
+@given(drones())
+def test_random_drones_many(drone):
+    check_drone(*drone)
+
+
+def check_against_sharp(scenario) -> None:
+    ts = dsm_jax.time_grid(scenario)
+    try:
+        p = dsm_jax.simulate(scenario, ts=ts, warn=False)
+    except dsm_jax.SolveError:
+        return
+    sharp = sharp_simulate(case_from_model(scenario.model), scenario.velocity, ts, rtol=1e-9)
+    assert error_within_one_sample(p.force, sharp["force"]) < 0.01
+
+
+@settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@given(drones(rigid=True, stacking="offset", components=(0, 2)))
+def test_random_drones_against_the_sharp_reference(drone):
+    check_against_sharp(drone[0])
+
+
+@pytest.mark.slow
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(drones())
+def test_random_drones_against_the_sharp_reference_many(drone):
+    check_against_sharp(drone[0])
