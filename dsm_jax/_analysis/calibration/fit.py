@@ -562,21 +562,18 @@ def _honesty(result: CalibrationResult, study: Study, curves, scenarios) -> None
     parameters, the Gauss-Newton note and the report's provenance, added to `result`."""
     import dsm_jax
 
-    for c in result.curves:
+    for c, plot in zip(result.curves, result.plot_data, strict=True):
         name = Path(c["file"]).name
         if not c["r2"] >= R2_LIMIT:
             result.warnings.append(
                 f"{name}: R^2 = {c['r2']:.3f} < {R2_LIMIT}: the model does not follow this curve"
             )
-        model_peak = max((p["model_N"] for p in c["peaks"]), default=0.0)
-        data_peak = max((p["data_N"] for p in c["peaks"]), default=0.0)
-        low = [p for p in c["peaks"] if p["force_error"] < -PEAK_LIMIT]
-        if data_peak > 0 and (model_peak - data_peak) / data_peak < -PEAK_LIMIT and not low:
-            low = [{"force_error": (model_peak - data_peak) / data_peak, "time_data_s": float("nan")}]
+        low = _low_peaks(plot["t"], plot["model"], plot["data"])
         if low:
             worst = min(low, key=lambda p: p["force_error"])
             result.warnings.append(
-                f"{name}: the model under-predicts a peak by {-worst['force_error']:.0%} (> {PEAK_LIMIT:.0%}): "
+                f"{name}: the model under-predicts the peak at {worst['time_data_s'] * 1e3:.4g} ms by "
+                f"{-worst['force_error']:.0%} (> {PEAK_LIMIT:.0%}): "
                 "non-conservative for sizing"
             )
     for label, p in result.parameters.items():
@@ -616,6 +613,26 @@ def _honesty(result: CalibrationResult, study: Study, curves, scenarios) -> None
             for spec, c in zip(study.curves, curves, strict=True)
         ],  # fmt: skip
     }
+
+
+def _low_peaks(t, model, data) -> list:
+    """The data's load peaks (and its maximum) that the model's largest force within a tenth of the
+    record either side falls short of by more than `PEAK_LIMIT`: `[{"force_error", "time_data_s"}]`."""
+    from ..._curves.metrics import find_peaks
+
+    t, model, data = (np.asarray(a, float) for a in (t, model, data))
+    peaks = [(p["time_s"], p["force_N"]) for p in find_peaks(t, data)]
+    peaks.append((float(t[np.argmax(data)]), float(np.max(data))))
+    window = 0.1 * (t[-1] - t[0])
+    low = []
+    for time, force in peaks:
+        if force <= 0:
+            continue
+        near = np.abs(t - time) <= window
+        error = (float(np.max(model[near])) - force) / force
+        if error < -PEAK_LIMIT:
+            low.append({"force_error": error, "time_data_s": time})
+    return low
 
 
 def _posterior(result: CalibrationResult, problem, u_opt, x_opt, study: Study, curves, scenarios) -> None:
