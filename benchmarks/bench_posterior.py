@@ -1,0 +1,117 @@
+"""Benchmark of a calibration posterior: 4 parameters on one curve, 4 chains x 1,000 draws.
+
+The problem: the elastic-plastic contact law of the single motor (`stiffness`, `yield_force`,
+`hardening`, `hardening_exponent`; calibration/models/motor_elastic_plastic.toml) on the
+virtual test `reference_curves/motor_rigid_v100.csv` (401 points), AR(1) noise, NUTS
+warm-started at the Adam + Levenberg-Marquardt optimum. Wall time of `dsm_jax.calibrate` in
+this process (compiles included), split into the optimiser and the posterior (compile +
+1,000 warmup + 1,000 draws per chain); the optimiser is the baseline of the ratio. Prints a
+Markdown table; `--write` puts it into benchmarks/README.md.
+
+    python -m benchmarks.bench_posterior [--write]
+"""
+
+import argparse
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.readme_section import write_section
+
+ROOT = Path(__file__).resolve().parents[1]
+
+STUDY = """
+[study]
+config = "{root}/calibration/models/motor_elastic_plastic.toml"
+[[study.curve]]
+file = "{root}/reference_curves/motor_rigid_v100.csv"
+velocity = "100 m/s"
+[parameters.stiffness]
+initial = "100000 kN/m"
+bounds = ["20000 kN/m", "2000000 kN/m"]
+[parameters.yield_force]
+initial = "5 kN"
+bounds = ["0.1 kN", "20 kN"]
+[parameters.hardening]
+initial = "3000 kN/m"
+bounds = ["100 kN/m", "100000 kN/m"]
+[parameters.hardening_exponent]
+initial = 1.0
+bounds = [0.5, 2.5]
+[fit]
+method = "nuts"
+starts = 4
+max_steps = 2000
+chains = {chains}
+draws = {draws}
+warmup = {warmup}
+noise = "ar1"
+predict_velocities = ["80 m/s", "150 m/s"]
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help="write the table into benchmarks/README.md")
+    ap.add_argument("--chains", type=int, default=4)
+    ap.add_argument("--draws", type=int, default=1000)
+    ap.add_argument("--warmup", type=int, default=1000)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    import warnings
+
+    import dsm_jax
+
+    t_import = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "study.toml"
+        path.write_text(STUDY.format(root=ROOT.as_posix(), chains=args.chains, draws=args.draws,
+                                     warmup=args.warmup))  # fmt: skip
+        t1 = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = dsm_jax.calibrate(path)
+        wall = time.perf_counter() - t1
+    post = result.posterior
+    params = post["parameters"]
+    rhat = max(p["r_hat"] for p in params.values())
+    ess = min(min(p["ess_bulk"], p["ess_tail"]) for p in params.values())
+    fit, sampling = result.timing["fit"], result.timing["posterior"]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines = [
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores, load average {load:.1f} at the end. "
+        f"4 parameters of the elastic-plastic law on `motor_rigid_v100.csv` (401 points), AR(1) noise, "
+        f"{args.chains} chains x {args.draws} draws after {args.warmup} warmup steps each.",
+        "",
+        "| step | wall | ratio to the optimiser |",
+        "|---|---:|---:|",
+        f"| import dsm_jax | {t_import:.1f} s | – |",
+        f"| optimiser (Adam + LM polish, 4 starts; compile included) | {fit:.1f} s | 1 |",
+        f"| posterior (compile + warmup + draws + summaries) | {sampling:.1f} s | {sampling / fit:.1f} |",
+        f"| `calibrate` in all (with bands and peak predictions) | {wall:.1f} s | {wall / fit:.1f} |",
+        "",
+        f"Worst R-hat {rhat:.4f}, smallest ESS (bulk/tail) {ess:.0f}, {post['divergences']} divergences; "
+        f"noise rho {post['noise'].get('rho', {}).get('median', float('nan')):.3f}.",
+        "",
+        "| parameter | optimum | posterior mean | 5 % | 95 % | R-hat | ESS bulk |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, p in params.items():
+        lo, hi = p["interval_90"]
+        lines.append(f"| {name} [{p['unit']}] | {p['optimum']:.5g} | {p['mean']:.5g} | {lo:.5g} | {hi:.5g} | "
+                     f"{p['r_hat']:.4f} | {p['ess_bulk']:.0f} |")  # fmt: skip
+    if result.warnings:
+        lines += ["", "Warnings: " + "; ".join(result.warnings)]
+    table = "\n".join(lines)
+    print(table)
+    if args.write:
+        write_section(
+            "posterior", table, "Calibration posterior (`python -m benchmarks.bench_posterior --write`)"
+        )
+    del caught
+
+
+if __name__ == "__main__":
+    main()
