@@ -261,7 +261,7 @@ def filter_curve(
 
     **Arguments:**
 
-    - `spec`: a filter name in the grammar of [`parse_filter`][] (the same in study files and
+    - `spec`: a filter name in the grammar of `dsm_jax._curves.filters.parse_filter` (the same in study files and
       `dsm-jax compare --filter`): `"cfc<class>"` (SAE J211-1 / ISO 6487, e.g. `"cfc1000"`,
       `"CFC 600"`, `"cfc_1000"`, `"cfc:1000"`), `"butterworth:<cutoff Hz>"` (e.g.
       `"butterworth:1000"`, `"butterworth 1000"`, the paper's filter with `order=4`), or `"none"` (no change beyond recording `meta["filter"] = "none"` on an

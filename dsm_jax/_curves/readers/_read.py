@@ -265,14 +265,14 @@ def read_curve(
 
     - `path`: the file.
     - `format`: one of `"csv"`, `"rcforc"`, `"radioss"`, `"abaqus"`, `"hypergraph"`,
-      `"binout"` ([`formats`][]); detected from the content when None.
+      `"binout"` (`dsm_jax._curves.readers.formats()`); detected from the content when None.
     - `time_unit`, `force_unit`: units of the file's values (`"ms"`, `"kN"`, ...); they fill
       in or override units in the header.
     - `unit_system`: a consistent FE unit system length-time-mass-force (`"mm-ms-kg-kN"`,
       `"mm-s-t-N"`, `"m-s-kg-N"`, `"mm-ms-g-N"`, ...), giving both units.
     - `drop_invalid`: drop rows with NaN/missing values or a repeated/decreasing time (with
       a CurveWarning) instead of raising.
-    - `**select`: what to read ([`reader_keys`][] lists them per format): `time_column`,
+    - `**select`: what to read (`dsm_jax._curves.readers.reader_keys()` lists them per format): `time_column`,
       `force_column` (tables), `column` (Radioss), `curve` (HyperGraph blocks), `interface`,
       `side`, `component` (rcforc, binout), `branch` (binout: `"rcforc"`, `"rwforc"`,
       `"secforc"`).
