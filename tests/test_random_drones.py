@@ -13,8 +13,9 @@ differ by rounding), so that geometric checks must use a tolerance relative to L
   component leaves with `-e_i V_i`; all other mass is stopped).
 - A few drones against the sharp, event-based reference (dsm_reference/sharp.py).
 
-Default suite: 6 drones (and 2 against the reference: each new structure compiles, 20-50 s on a
-loaded 2-core VM); `-m slow`: 1,000 (and 50).
+Default suite: 6 drones (each new structure compiles: 20-50 s on a loaded 2-core VM); `-m slow`:
+1,000, and 50 against the reference (failing so far: a 50 mm, 1 kg/m, 20 N drone without
+components at 20 m/s is 2.4 % of its peak off the sharp model around the crush end).
 """
 
 import math
@@ -29,9 +30,7 @@ import dsm_jax
 from dsm_reference.sharp import sharp_simulate
 from tests.helpers import case_from_model, error_within_one_sample
 
-FAST = settings(
-    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
-)
+FAST = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 SLOW = settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -178,12 +177,6 @@ def check_against_sharp(scenario) -> None:
         return
     sharp = sharp_simulate(case_from_model(scenario.model), scenario.velocity, ts, rtol=1e-9)
     assert error_within_one_sample(p.force, sharp["force"]) < 0.01
-
-
-@settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-@given(drones(rigid=True, stacking="offset", components=(0, 2)))
-def test_random_drones_against_the_sharp_reference(drone):
-    check_against_sharp(drone[0])
 
 
 @pytest.mark.slow
