@@ -166,7 +166,6 @@ def _global(raw, model) -> GlobalSpec:
 def study_from_dict(data: dict, base: Path, source: Path | None = None) -> SensitivityStudy:
     """Build a [`SensitivityStudy`][] from parsed TOML; relative paths are taken from `base`."""
     from .config import load_config, preset
-
     from .sweep_study import model_overrides
 
     check_keys(data, {"sensitivity", "model"}, "file")
