@@ -358,7 +358,11 @@ def test_npz_output_holds_the_curves(study_dir):
         assert main(["sweep", str(study_dir / "curves.toml")]) == 0
     with np.load(study_dir / "out" / "sweep.npz") as data:
         assert data["force"].shape == (4, 801) and np.array_equal(data["ts"], np.linspace(0, 1.6e-3, 801))
-        np.testing.assert_allclose(data["force"].max(axis=1), data["peak_force_N"], rtol=1e-12)
+        # The peak is found on the solution between samples: at or above the curve's largest
+        # sample, and within what a 2 us sample spacing can hide of a 0.1 ms pulse.
+        grid_max = data["force"].max(axis=1)
+        assert np.all(data["peak_force_N"] >= grid_max * (1 - 1e-12))
+        np.testing.assert_allclose(data["peak_force_N"], grid_max, rtol=2e-3)
         assert list(data["impact"]) == ["soft"] * 4
 
 
