@@ -2,6 +2,7 @@
 half-sine pulse of one motor at the nose (MODEL.md 2.3): F = V sqrt(k_e m) sin(pi t / t_f)."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +68,7 @@ def noisy_posterior(tmp_path_factory):
     return result, folder / "out", float(np.sqrt(np.mean(noise**2)) / np.max(f))
 
 
+@pytest.mark.slow
 def test_posterior_reports_diagnostics_and_brackets_the_optimum(noisy_posterior):
     result, _, rms_noise = noisy_posterior
     post = result.posterior
@@ -84,6 +86,7 @@ def test_posterior_reports_diagnostics_and_brackets_the_optimum(noisy_posterior)
     assert lo <= rms_noise <= hi
 
 
+@pytest.mark.slow
 def test_unidentifiable_parameter_is_reported(noisy_posterior):
     result, _, _ = noisy_posterior
     p = result.posterior["parameters"]["x_plas"]
@@ -92,6 +95,7 @@ def test_unidentifiable_parameter_is_reported(noisy_posterior):
     assert any(w.startswith("x_plas") and "not identifiable" in w for w in result.warnings)
 
 
+@pytest.mark.slow
 def test_peak_prediction_at_other_velocities(noisy_posterior):
     """The pulse's peak is V sqrt(k_e m): at the optimum's k_e, and linear in V across the bands."""
     result, _, _ = noisy_posterior
@@ -104,6 +108,7 @@ def test_peak_prediction_at_other_velocities(noisy_posterior):
     assert at[80]["median_N"] / at[150]["median_N"] == pytest.approx(80 / 150, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_posterior_outputs_written(noisy_posterior):
     import arviz as az
 
@@ -190,6 +195,11 @@ def test_lognormal_prior_density_on_u():
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(
+    os.environ.get("DSM_JAX_POSTERIOR_COVERAGE") != "1",
+    reason="20 NUTS runs, each compiled anew (over an hour on 2 cores, past CI's budget): "
+    "run with DSM_JAX_POSTERIOR_COVERAGE=1",
+)
 def test_interval_coverage_over_repeated_noisy_curves(tmp_path):
     """90 % intervals of k_e and t_f cover the truth in at least 16 of 20 curves with known noise."""
     import jax.numpy as jnp

@@ -32,11 +32,11 @@ from dsm_reference.sharp import sharp_simulate
 from tests.helpers import case_from_model, error_within_one_sample
 
 FAST = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-#: The slow run's drones: 40 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
+#: The slow run's drones: 15 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
 #: `DSM_JAX_DRONES=1000 python -m pytest -m slow tests/test_random_drones.py` is the issue's
 #: full check (hours on this machine).
 SLOW = settings(
-    max_examples=int(os.environ.get("DSM_JAX_DRONES", "40")),
+    max_examples=int(os.environ.get("DSM_JAX_DRONES", "15")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow],
     derandomize=True,

@@ -174,10 +174,13 @@ for label, res in [("half-sine (AR(1))", ar1), ("elastic-plastic (AR(1))", law)]
 #   posterior reaches it: the model form under-predicts the peak, and the report warns that
 #   the prediction is non-conservative. A sizing load should then carry that shortfall as
 #   a factor, not rely on the parameter band.
-# - When the model follows the curve (the elastic–plastic law here), the band is the
-#   parameter uncertainty of the peak: its upper end, at the design velocity, is the
-#   defensible value. The band widens away from the calibration velocity, most towards the
-#   velocities the curve does not constrain.
+# - When the model follows the curve, the band is the parameter uncertainty of the peak:
+#   its upper end, at the design velocity, is the defensible value, and it widens away from
+#   the calibration velocity. The elastic–plastic run above is *not* such a case: with a
+#   linear hardening (n fixed at 1) on one curve its chains did not converge (R-hat far
+#   above 1.01, divergences, `yield_force` at its lower bound), and the report's warnings say
+#   so; its bands are not to be used. `calibration/motor_elastic_plastic.toml` frees the
+#   hardening exponent and fits all three motor curves (R² 1.000).
 # - The draws are in `posterior.nc` (arviz InferenceData) in each output folder, with
 #   `corner.png`, `trace.png` and `posterior_band.png`.
 
