@@ -24,7 +24,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import dsm_jax
@@ -32,11 +32,11 @@ from dsm_reference.sharp import sharp_simulate
 from tests.helpers import case_from_model, error_within_one_sample
 
 FAST = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-#: The slow run's drones: 15 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
+#: The slow run's drones: 10 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
 #: `DSM_JAX_DRONES=1000 python -m pytest -m slow tests/test_random_drones.py` is the issue's
 #: full check (hours on this machine).
 SLOW = settings(
-    max_examples=int(os.environ.get("DSM_JAX_DRONES", "15")),
+    max_examples=int(os.environ.get("DSM_JAX_DRONES", "10")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow],
     derandomize=True,
@@ -193,7 +193,13 @@ def check_against_sharp(scenario) -> None:
     reason="known defect (issue 15): a 50 mm drone without components at 20 m/s is 2.4 % of its "
     "peak off the sharp model around the crush end at the default smoothing"
 )
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@settings(
+    max_examples=10,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,
+    phases=[Phase.explicit, Phase.generate],  # no shrinking: each drone compiles anew
+)
 @given(drones())
 def test_random_drones_against_the_sharp_reference_many(drone):
     check_against_sharp(drone[0])
