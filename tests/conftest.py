@@ -6,6 +6,7 @@ program compiled once serves every test and process of the run, a run starts col
 and the user's own cache is left alone. Set `DSM_JAX_CACHE_DIR` to choose the folder (kept).
 """
 
+import gc
 import os
 import shutil
 import tempfile
@@ -33,6 +34,20 @@ def pytest_configure(config):
 def pytest_unconfigure(config):
     if _SESSION_CACHE is not None:
         shutil.rmtree(_SESSION_CACHE, ignore_errors=True)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """Drop JAX's in-memory compiled programs after each test module.
+
+    One process runs the whole suite; a run of 710 tests crashed inside XLA's CPU compiler
+    (a segmentation fault) after about 600 of them, where each alone passes. Every compiled
+    CPU program holds its own code mappings; releasing them per module keeps the process
+    small, and the session's persistent cache makes the recompiles that follow cheap.
+    """
+    yield
+    jax.clear_caches()
+    gc.collect()
 
 
 @pytest.fixture(scope="session")
