@@ -151,3 +151,17 @@ def test_failed_solves_report_their_cases(cluster, scenario):
         dsm_jax.SolveError, match=r"(?s)10 of 10 cases have no result.*maximum number of solver steps"
     ):
         distributed.evaluate_cases_ray(starved, ["velocity"], VALUES, chunk=4)
+
+
+@pytest.mark.slow
+def test_kept_failures_are_the_local_failed_rows(cluster, scenario):
+    """With failures = "keep" the Ray table is the local one, failed rows included."""
+    starved = scenario.replace(model=dataclasses.replace(scenario.model, max_steps=16))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        kept = dsm_jax.evaluate_cases(starved, ["velocity"], VALUES, chunk=4, failures="keep")
+        out = distributed.evaluate_cases_ray(starved, ["velocity"], VALUES, chunk=4, failures="keep")
+    assert set(out["status"]) == {"failed"}
+    assert all("maximum number of solver steps" in e for e in out["error"])
+    for key in kept:
+        assert np.array_equal(out[key], kept[key], equal_nan=out[key].dtype.kind == "f"), key

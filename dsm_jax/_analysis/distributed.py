@@ -27,7 +27,6 @@ import warnings
 import numpy as np
 
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
-from . import inputs as _inputs
 
 
 class RetriedWarning(UserWarning):
@@ -155,40 +154,6 @@ class _Ledger:
         return self.attempts[number]
 
 
-def _shown(inp, value: float) -> str:
-    factor = inp.column_factor
-    unit = inp.column.rsplit("_", 1)[-1] if factor != 1.0 else inp.unit
-    return f"{value * factor:.6g} {unit}"
-
-
-def describe_cases(inputs, values, rows, index, most: int = 5) -> str:
-    """`case N (name = value unit, ...)` for the first `most` of `rows`, for messages."""
-    rows = np.asarray(rows)
-    text = []
-    for r in rows[:most]:
-        given = ", ".join(f"{inp.name} = {_shown(inp, values[r, j])}" for j, inp in enumerate(inputs))
-        text.append(f"case {index[r]} ({given or 'nominal'})")
-    extra = f" and {rows.size - most} more" if rows.size > most else ""
-    return "; ".join(text) + extra
-
-
-def _checked(scenario, names, values, chunk):
-    """Inputs resolved and values checked on the driver, before any task is sent."""
-    if isinstance(names, str):
-        raise ConfigError(f"names = {names!r}: must be a list of input names, not one string")
-    inputs = tuple(_inputs.resolve(name, scenario.model, field="names") for name in names)
-    values = np.asarray(values, dtype=float)
-    if values.ndim != 2 or values.shape[1] != len(inputs) or values.shape[0] == 0:
-        raise ConfigError(
-            f"values: shape {values.shape}, expected (n, {len(inputs)}) with n >= 1 for names {list(names)}"
-        )
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-        raise ConfigError(f"chunk = {chunk!r}: must be an integer >= 1")
-    for j, inp in enumerate(inputs):
-        _inputs.check_values(inp, values[:, j], scenario.model, field=f"names[{j}] = {inp.name!r}")
-    return inputs, values
-
-
 def evaluate_cases_ray(
     scenario,
     names,
@@ -200,6 +165,8 @@ def evaluate_cases_ray(
     curves: bool = False,
     progress: bool = False,
     index=None,
+    failures: str = "raise",
+    max_memory=None,
     address: str | None = None,
     chunks_per_task: int = 1,
     max_retries: int = 3,
@@ -209,7 +176,9 @@ def evaluate_cases_ray(
 ) -> dict[str, np.ndarray]:
     """[`evaluate_cases`][] with the chunks run as tasks on a Ray cluster.
 
-    The arguments and the returned dict are those of `evaluate_cases`, plus:
+    The arguments and the returned dict are those of `evaluate_cases` (with `failures =
+    "keep"`, a case whose solve fails is a row with `status = "failed"`, as locally; the
+    memory guard `max_memory` applies to each task's chunk), plus:
 
     - `address`: the Ray cluster (see [`connect`][]; default: the session already open, else
       a local instance on 127.0.0.1).
@@ -221,15 +190,18 @@ def evaluate_cases_ray(
     - `max_in_flight`: tasks submitted ahead of the results (default: 2 per cluster CPU).
 
     **Raises:** `ConfigError` (before any task) as `evaluate_cases`; `SolveError` naming the
-    cases of every task whose solve failed or which failed after its retries. Warns
+    cases of every task which failed after its retries, or (with `failures = "raise"`) whose
+    solve failed. Warns
     `RetriedWarning` for re-run tasks, and `DurationWarning`/`ValidityWarning` as
     `evaluate_cases` (a `DurationWarning` per task that had such cases).
     """
     from tqdm import tqdm
 
-    from .sweep import study_grid
+    from .sweep import check_cases, describe_cases, study_grid
 
-    inputs, values = _checked(scenario, names, values, chunk)
+    inputs, values = check_cases(scenario, names, values, chunk)
+    if failures not in ("raise", "keep"):
+        raise ConfigError(f"failures = {failures!r}: must be 'raise' or 'keep'")
     if isinstance(chunks_per_task, bool) or not isinstance(chunks_per_task, int) or chunks_per_task < 1:
         raise ConfigError(f"chunks_per_task = {chunks_per_task!r}: must be an integer >= 1")
     n = values.shape[0]
@@ -240,7 +212,13 @@ def evaluate_cases_ray(
     size = min(chunk, 2 ** math.ceil(math.log2(n)))
     per_task = size * chunks_per_task
     bounds = [(s, min(s + per_task, n)) for s in range(0, n, per_task)]
-    options = {"threshold": threshold, "chunk": size, "curves": bool(curves)}
+    options = {
+        "threshold": threshold,
+        "chunk": size,
+        "curves": bool(curves),
+        "failures": failures,
+        "max_memory": max_memory,
+    }
 
     with connect(address, cache_dir=cache_dir) as ray:
         task = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=True)(_run_task)

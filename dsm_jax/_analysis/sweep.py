@@ -116,15 +116,39 @@ def _shown(inp, value: float) -> str:
     return f"{value:.6g} {inp.unit}"
 
 
-def _describe(inputs, values, bad, index) -> str:
-    """The input values of the cases in `bad` (a mask), for messages: at most five."""
-    idx = np.flatnonzero(bad)
+def describe_cases(inputs, values, rows, index, most: int = 5) -> str:
+    """`case N (name = value unit, ...)` for the first `most` of `rows` (a mask or row numbers),
+    for messages."""
+    rows = np.asarray(rows)
+    idx = np.flatnonzero(rows) if rows.dtype == bool else rows
     shown = []
-    for i in idx[:5]:
+    for i in idx[:most]:
         parts = [f"{inp.name} = {_shown(inp, values[i, j])}" for j, inp in enumerate(inputs)]
         shown.append(f"case {index[i]} ({', '.join(parts) or 'nominal'})")
-    more = f" and {idx.size - 5} more" if idx.size > 5 else ""
+    more = f" and {idx.size - most} more" if idx.size > most else ""
     return "; ".join(shown) + more
+
+
+def check_cases(scenario: Scenario, names, values, chunk) -> tuple[tuple, np.ndarray]:
+    """The inputs `names` resolved and the `(n, len(names))` case values [SI] checked, before
+    any solve: `(inputs, values)`. Raises `ConfigError` naming the argument and the rule."""
+    if isinstance(names, str):
+        raise ConfigError(f"names = {names!r}: must be a list of input names, not one string")
+    inputs = tuple(_inputs.resolve(name, scenario.model, field="names") for name in names)
+    if len({inp.name for inp in inputs}) != len(inputs):
+        raise ConfigError(f"names = {list(names)!r}: an input is named twice")
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[1] != len(inputs):
+        raise ConfigError(
+            f"values: shape {values.shape}, expected (n, {len(inputs)}) for names {list(names)}"
+        )
+    if values.shape[0] == 0:
+        raise ConfigError("values: no cases (shape (0, ...)); give at least one row")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ConfigError(f"chunk = {chunk!r}: must be an integer >= 1")
+    for j, inp in enumerate(inputs):
+        _inputs.check_values(inp, values[:, j], scenario.model, field=f"names[{j}] = {inp.name!r}")
+    return inputs, values
 
 
 def classify_cases(scenario: Scenario, inputs, values) -> tuple[np.ndarray, np.ndarray]:
@@ -211,22 +235,7 @@ def evaluate_cases(
     of `ts` and `ValidityWarning` for cases outside the validity range.
     """
     model = scenario.model
-    if isinstance(names, str):
-        raise ConfigError(f"names = {names!r}: must be a list of input names, not one string")
-    inputs = tuple(_inputs.resolve(name, model, field="names") for name in names)
-    if len({inp.name for inp in inputs}) != len(inputs):
-        raise ConfigError(f"names = {list(names)!r}: an input is named twice")
-    values = np.asarray(values, dtype=float)
-    if values.ndim != 2 or values.shape[1] != len(inputs):
-        raise ConfigError(
-            f"values: shape {values.shape}, expected (n, {len(inputs)}) for names {list(names)}"
-        )
-    if values.shape[0] == 0:
-        raise ConfigError("values: no cases (shape (0, ...)); give at least one row")
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-        raise ConfigError(f"chunk = {chunk!r}: must be an integer >= 1")
-    for j, inp in enumerate(inputs):
-        _inputs.check_values(inp, values[:, j], model, field=f"names[{j}] = {inp.name!r}")
+    inputs, values = check_cases(scenario, names, values, chunk)
     if threshold is not None and not (np.isfinite(threshold) and threshold >= 0):
         raise ConfigError(f"threshold = {threshold!r}: must be a finite force >= 0 N")
     if failures not in ("raise", "keep"):
@@ -274,7 +283,7 @@ def evaluate_cases(
         reasons = failure_reasons(outcome, failed)
         raise SolveError(
             f"{where}the solve failed for {int(failed.sum())} of {n} cases: "
-            f"{_describe(inputs, values, failed, index)}: {'; '.join(reasons) or 'non-finite force'}. Raise "
+            f"{describe_cases(inputs, values, failed, index)}: {'; '.join(reasons) or 'non-finite force'}. Raise "
             "model.max_steps or loosen model.rtol if the step limit was hit; else check the inputs."
         )
     error = np.full(n, "", dtype=object)
@@ -288,7 +297,7 @@ def evaluate_cases(
     if np.any(running):
         warnings.warn(
             f"{where}{int(running.sum())} of {n} cases are still going on at the end of the simulated time "
-            f"({ts[-1] * 1e3:.4g} ms): {_describe(inputs, values, running, index)}; lengthen the time grid",
+            f"({ts[-1] * 1e3:.4g} ms): {describe_cases(inputs, values, running, index)}; lengthen the time grid",
             DurationWarning,
             stacklevel=2,
         )
@@ -304,7 +313,7 @@ def evaluate_cases(
         warnings.warn(
             f"{where}{int((~valid).sum())} of {n} cases are outside the validity range (MODEL.md section 3"
             f"{'; ' + ', '.join(scope) if scope else ''}): "
-            f"{_describe(inputs, values, ~valid, index)}; see dsm_jax.classify for the reasons",
+            f"{describe_cases(inputs, values, ~valid, index)}; see dsm_jax.classify for the reasons",
             ValidityWarning,
             stacklevel=2,
         )

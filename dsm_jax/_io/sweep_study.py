@@ -357,7 +357,8 @@ def run_sweep(
     always), the summary outputs, `impact`, `valid`, `in_velocity_range`,
     `restitution_physical`, `status` and `error`; with `curves`, also `ts` and `force`.
     A case whose solve fails is kept as a row with NaN outputs, `status = "failed"` and the
-    solver's message in `error` (the local backend; `backend = "ray"` raises a `SolveError`).
+    solver's message in `error` (both backends; a Ray task lost after its retries raises a
+    `SolveError`).
     `max_memory`: the memory guard's limit (see `evaluate_cases`), checked before any solve.
     `backend = "ray"` runs the chunks as tasks on a Ray cluster (`address`: see
     `dsm_jax._analysis.distributed.connect`; default a local instance on 127.0.0.1), with the
@@ -415,11 +416,9 @@ def _run_sweep(study, shard, progress, backend, address, ray_options, max_memory
             curves=curves,
             progress=progress,
             index=mine,
-            **(
-                {"address": address, **ray_options}
-                if backend == "ray"
-                else {"failures": "keep", "max_memory": max_memory}
-            ),
+            failures="keep",
+            max_memory=max_memory,
+            **({"address": address, **ray_options} if backend == "ray" else {}),
         )
         table = {"case_index": mine, "case": np.full(mine.size, label)}
         for j, inp in enumerate(first):
