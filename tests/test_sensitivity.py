@@ -10,6 +10,15 @@ motor's position), and the impulse's tiny dependence on the burst scale (elastic
 through the crush end, where the grid trapezoid of the force's drop (a few samples wide) is
 non-smooth at the scale of dt (see test_gradients.py): measured 3e-6 of the impulse per 100 %.
 
+The peak time's elasticities are checked against central differences of the sharp reference
+(dsm_reference/sharp.py) too: its peak time on a fine grid around its grid maximum, refined
+by a parabola through the five best points (the dense output is smooth there: its peak time
+repeats to ~1e-16 s). Measured (K6 file at gamma = 80 deg): velocity 7e-9 relative, t_f 5e-8,
+the burst scale 4e-6, motor 1's mass 1e-6, k_e 2e-4 of an elasticity of only 3.4e-6 (the pulse
+peaks at t0 + t_f / 2 whatever k_e); x_plas and motor 2's position 0 in both (motor 2 comes
+after the peak). K10 plate: velocity 3e-9, motor 1's position 6e-7, m_t 2e-6, k_t 1.3e-5, c_t
+4.5e-5, gamma 3e-6, k_e 7e-5 (elasticity 2.9e-5).
+
 Physics checks that need no reference numbers (rigid target, soft impact: the pulses do not act
 on the motion and the normal factor f = sin(gamma) only scales the force):
 
@@ -30,8 +39,11 @@ import pytest
 
 import dsm_jax
 from dsm_jax import ConfigError
+from dsm_jax._analysis import inputs as _inputs
 from dsm_jax._analysis.sensitivity import ATOL, RTOL
 from dsm_jax._cli.main import main
+from dsm_reference.sharp import sharp_simulate
+from tests.helpers import case_from_model
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "examples" / "substitute_k6.toml"
@@ -61,8 +73,19 @@ def test_derivatives_match_central_differences(scenario, local):
     _check_against_central_differences(scenario, local, INPUTS)
 
 
+PLATE_INPUTS = ["velocity", "k_e", "x_plas", "position[motor 1]", "m_t", "k_t", "c_t", "gamma"]
+
+
+@pytest.fixture(scope="module")
+def plate():
+    """The K10 plate at gamma = 80 deg and its local sensitivity (only built by the slow tests)."""
+    sc = dsm_jax.preset("substitute_plate_k10")
+    sc = sc.replace(model=eqx.tree_at(lambda m: m.target.gamma, sc.model, jnp.asarray(GAMMA)))
+    return sc, dsm_jax.local_sensitivity(sc, PLATE_INPUTS)
+
+
 @pytest.mark.slow
-def test_plate_derivatives_match_central_differences():
+def test_plate_derivatives_match_central_differences(plate):
     """Hard impact (the K10 plate): the target couples the pulses to the motion. Measured: the
     impulse against m_t agrees to 3.1e-3 at rtol 1e-9 (2.3e-3 at rtol 1e-10), hence 1e-2 here; its
     small dependence on c_t (elasticity 3e-3) is off by 2.3e-4 of the impulse per 100 % of c_t (the
@@ -70,11 +93,10 @@ def test_plate_derivatives_match_central_differences():
     left out: its derivative in m_t differs from the central difference by 4.7 % at rtol 1e-9
     (measured; open question whether tolerance or the grid maximum of a flat y, whose argmax
     sample may switch within +-h)."""
-    names = ["velocity", "k_e", "x_plas", "position[motor 1]", "m_t", "k_t", "c_t", "gamma"]
-    sc = dsm_jax.preset("substitute_plate_k10")
-    sc = sc.replace(model=eqx.tree_at(lambda m: m.target.gamma, sc.model, jnp.asarray(GAMMA)))
-    res = dsm_jax.local_sensitivity(sc, names)
-    _check_against_central_differences(sc, res, names, rel_tol=1e-2, floor=1e-3, skip=("max_deflection_m",))
+    sc, res = plate
+    _check_against_central_differences(
+        sc, res, PLATE_INPUTS, rel_tol=1e-2, floor=1e-3, skip=("max_deflection_m",)
+    )
 
 
 def _check_against_central_differences(
@@ -98,9 +120,6 @@ def _check_against_central_differences(
     d = len(names)
     checked = 0
     for k, name in enumerate(local.outputs):
-        if name == "t_peak_s":
-            assert np.all(np.isnan(local.derivatives[k]))
-            continue
         if name in skip:
             continue
         fd = (out[name][:d] - out[name][d:]) / (2 * steps)
@@ -109,6 +128,57 @@ def _check_against_central_differences(
         assert np.all(np.abs(ad - fd) <= allowed), (name, ad, fd)
         checked += int(np.sum(np.abs(ad) * np.abs(x) > 1e-3 * abs(local.values[k])))
     assert checked >= 20  # not vacuous: most pairs react noticeably
+
+
+def _sharp_peak_time(model, velocity, ts):
+    """The sharp model's peak time [s]: its grid maximum, a 4,001-point grid over the two
+    samples around it, and the vertex of a parabola through the five best points."""
+    case = case_from_model(model)
+    i = int(np.argmax(sharp_simulate(case, velocity, ts)["force"]))
+    fine = np.linspace(ts[max(i - 1, 0)], ts[min(i + 1, len(ts) - 1)], 4001)
+    force = sharp_simulate(case, velocity, fine)["force"]
+    j = int(np.clip(np.argmax(force), 2, len(fine) - 3))
+    c = np.polyfit(fine[j - 2 : j + 3] - fine[j], force[j - 2 : j + 3], 2)
+    return fine[j] - c[1] / (2.0 * c[0])
+
+
+def _check_peak_time_against_sharp(scenario, local, names, rel_step=1e-4):
+    """Elasticities of t_peak_s (AD through the smoothed solver) against central differences
+    (relative steps 1e-4) of the sharp model's peak time; the peak must lie inside one pulse
+    (away from a switch to another component's pulse, where t_peak jumps)."""
+    model = scenario.model
+    ts = np.asarray(dsm_jax.time_grid(scenario))
+    inputs = [_inputs.resolve(n, model) for n in names]
+    x = local.nominal
+    velocity = float(local.velocity)
+    t_ref = _sharp_peak_time(model, velocity, ts)
+    k = local.outputs.index("t_peak_s")
+    assert local.values[k] == pytest.approx(t_ref, rel=1e-6)
+    fd = np.empty(len(names))
+    for j in range(len(names)):
+        step = rel_step * abs(x[j])
+        t_pm = []
+        for sign in (1.0, -1.0):
+            row = x.copy()
+            row[j] += sign * step
+            m, v = _inputs.apply(model, velocity, inputs, jnp.asarray(row))
+            t_pm.append(_sharp_peak_time(m, float(v), ts))
+        fd[j] = (t_pm[0] - t_pm[1]) / (2 * step) * x[j] / t_ref
+    ad = local.elasticities[k]
+    # 1e-4 relative, and 1e-7 absolute for inputs that hardly move the peak (k_e: 3e-6).
+    np.testing.assert_allclose(ad, fd, rtol=1e-4, atol=1e-7)
+    # Not vacuous: velocity, t_f, a motor's mass or position, the burst scale, m_t move the
+    # peak time (x_plas only offsets motor 2, whose pulse comes after the peak).
+    assert np.sum(np.abs(fd) > 5e-4) >= 3
+
+
+def test_peak_time_elasticities_match_the_sharp_model(scenario, local):
+    _check_peak_time_against_sharp(scenario, local, INPUTS)
+
+
+@pytest.mark.slow
+def test_plate_peak_time_elasticities_match_the_sharp_model(plate):
+    _check_peak_time_against_sharp(*plate, PLATE_INPUTS)
 
 
 def test_elasticity_definition_and_notes(local):
@@ -121,8 +191,8 @@ def test_elasticity_definition_and_notes(local):
     k_defl = local.outputs.index("max_deflection_m")
     assert y[k_defl] == 0 and np.all(np.isnan(e[k_defl]))  # rigid target: y = 0
     assert "max_deflection_m = 0" in local.notes["max_deflection_m"]
-    assert np.all(np.isnan(jac[local.outputs.index("t_peak_s")]))
-    assert "piecewise constant" in local.notes["t_peak_s"]
+    assert np.all(np.isfinite(jac[local.outputs.index("t_peak_s")]))
+    assert "t_peak_s" not in local.notes and "peak_force_N" not in local.notes
 
 
 def test_pulse_peak_elasticity_is_one_half_in_k_e(local):
@@ -207,7 +277,10 @@ def test_cli_writes_elasticities_derivatives_and_sobol(tmp_path, capsys):
     assert set(report["elasticities"]["peak_force_N"]) == set(INPUTS)
     assert report["elasticities"]["peak_motor_1_N"]["k_e"] == pytest.approx(0.5, abs=1e-9)
     assert report["units"]["derivatives"]["peak_force_N"]["k_e"] == "N/(N/m)"
-    assert report["elasticities"]["t_peak_s"]["k_e"] is None
+    # The first pulse peaks at t0 + t_f / 2 (its shift by the falling crush load is 6e-5 of
+    # t_f): the peak time's elasticity in t_f is t_f / (2 t_peak).
+    half = report["nominal"]["t_f"] / (2 * report["values"]["t_peak_s"])
+    assert report["elasticities"]["t_peak_s"]["t_f"] == pytest.approx(half, rel=1e-3)
     assert (tmp_path / "out" / "sens_tornado.png").is_file()
     sobol = report["sobol"]["peak_motor_1_N"]
     assert set(sobol) == {"S1", "ST", "S1_conf", "ST_conf"}

@@ -8,13 +8,22 @@ by forward-mode automatic differentiation through the solver (`jax.jacfwd`, diff
 $$e_{kj} = \frac{p_j}{y_k} \frac{\partial y_k}{\partial p_j}$$
 
 (the % change of `y_k` per % change of `p_j`). Along a velocity sweep the Jacobian is
-`vmap`ped over the velocities. Entries without a meaning are NaN and say why in `notes`:
+`vmap`ped over the velocities.
 
-- `t_peak_s`, `time_above_threshold_s` are piecewise constant on the output grid (an
-  argmax time, a count of samples): their derivative is 0 almost everywhere and undefined
-  at the jumps, so no derivative is reported;
-- `peak_force_N` (a max over grid samples) is differentiable almost everywhere: its
-  derivative is that of the force at the peak sample;
+`peak_force_N`, `t_peak_s` and `max_deflection_m` are those of the maximum on the solution's
+interpolant (a Newton step on the cubic of the solver's steps), not of a grid sample: the
+value's derivative is the partial one at the optimum time, the time's the implicit
+function's, `dt_peak = -d(P') / P''`. Where the largest peak moves from one pulse to another
+(two local maxima equally high) the peak force has a kink and `t_peak_s` a jump; there
+neither has a derivative, and the one reported is that of one side. Where the peak sits on
+a jump of the force (a burst-load step up) it is taken at a sample time, and the
+derivative of `t_peak_s` there is 0, not that of the jump's time.
+
+Entries without a meaning are NaN and say why in `notes`:
+
+- `time_above_threshold_s` is a sum over grid samples above the threshold, piecewise
+  constant in the inputs: its derivative is 0 almost everywhere and undefined at the jumps,
+  so none is reported;
 - an elasticity is undefined where `y_k = 0` (no deflection on a rigid target, a component
   never reached) or `p_j = 0` (e.g. `c_t = 0`, `x_plas = 0`): there the derivative stands.
 """
@@ -37,8 +46,7 @@ from . import inputs as _inputs
 
 #: Outputs that are piecewise constant in the inputs, and why no derivative is reported.
 NOT_DIFFERENTIABLE = {
-    "t_peak_s": "time of the grid maximum: piecewise constant in the inputs (jumps between samples)",
-    "time_above_threshold_s": "count of grid samples above the threshold: piecewise constant in the inputs",
+    "time_above_threshold_s": "sum over grid samples above the threshold: piecewise constant in the inputs",
 }
 #: Solver tolerances of the sensitivity solves: diffrax freezes the step sizes under
 #: differentiation, so the derivative is that of the primal's discretisation; tight
@@ -158,10 +166,6 @@ def _elasticity_notes(outputs, inputs, x, y, e) -> dict:
         if out in NOT_DIFFERENTIABLE:
             notes[out] = NOT_DIFFERENTIABLE[out]
             continue
-        if out == "peak_force_N":
-            notes[out] = (
-                "max over grid samples: differentiable almost everywhere (the peak sample's derivative)"
-            )
         zero = y[..., k] == 0
         if np.any(zero):
             where = "" if zero.size == 1 else f" at {int(np.sum(zero))} of {zero.size} velocities"
