@@ -60,6 +60,29 @@ def step_limit(t1, max_steps: int):
     return jnp.maximum(DTMAX, t1 / (DTMAX_SHARE * max_steps))
 
 
+#: First step tried [scaled time]: a thousandth of the projectile's travel time over its length.
+FIRST_STEP = 1e-3
+
+
+class _FirstStepPID(diffrax.PIDController):
+    """`diffrax.PIDController` that starts with a step of `FIRST_STEP` when `diffeqsolve` is
+    given no `dt0`.
+
+    It is the controller's first step `dt0 = FIRST_STEP` made the controller's own rather
+    than `diffeqsolve`'s argument: `diffeqsolve` checks a given `dt0` against
+    `(t1 - t0) * dt0 >= 0` with `equinox.error_if`, and with `t1` traced that check is a
+    host callback in the compiled program, which JAX does not write to its persistent
+    compilation cache (dsm_jax/_precision.py). Here `t1 > 0` by construction, and the first
+    step is the same number diffrax would take from `dt0` (then limited by `dtmax`, as diffrax
+    does), so the steps and the derivatives are those of `diffeqsolve(..., dt0=FIRST_STEP)`.
+    """
+
+    def init(self, terms, t0, t1, y0, dt0, args, func, error_order):
+        if dt0 is None:
+            dt0 = jnp.full_like(t0, FIRST_STEP)
+        return super().init(terms, t0, t1, y0, dt0, args, func, error_order)
+
+
 def _diffeqsolve(model: DroneStrikeModel, x0, args, t1, n_rates: int, adjoint) -> Steps:
     weights = model.error_weights().astype(x0.dtype)
 
@@ -74,11 +97,11 @@ def _diffeqsolve(model: DroneStrikeModel, x0, args, t1, n_rates: int, adjoint) -
         UnrolledDopri5(),
         t0=jnp.zeros_like(t1),
         t1=t1,
-        dt0=1e-3 * jnp.ones_like(t1),
+        dt0=None,  # FIRST_STEP, from the controller: no run-time check, a cacheable program
         y0=x0,
         args=args,
         saveat=diffrax.SaveAt(t0=True, steps=True, fn=with_rates),
-        stepsize_controller=diffrax.PIDController(
+        stepsize_controller=_FirstStepPID(
             rtol=model.rtol,
             atol=model.atol,
             pcoeff=model.pcoeff,
