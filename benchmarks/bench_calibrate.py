@@ -143,7 +143,7 @@ def main():
     ]
     for name, r in (
         ("dsm-jax Adam + LM polish (default)", adam),
-        ("dsm-jax optimistix Levenberg-Marquardt", lm),
+        ("dsm-jax Levenberg-Marquardt alone", lm),
     ):
         lines.append(
             f"| {name} | {r['import'] + r['first']:.1f} s | {r['import']:.1f} s | {r['first'] - r['second']:.1f} s "

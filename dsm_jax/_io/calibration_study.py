@@ -70,13 +70,15 @@ class ParameterSpec:
 class FitSettings:
     """Fit settings (`[fit]`).
 
-    - `method`: `"adam"` (optax Adam with an exponentially decaying learning rate) or
-      `"levenberg-marquardt"` (optimistix).
+    - `method`: `"adam"` (optax Adam with an exponentially decaying learning rate, then the
+      polish) or `"levenberg-marquardt"` (the polish's iterations alone, up to `max_steps`).
     - `starts`: starting points (the initial values plus a Latin hypercube or Sobol sample
       inside the bounds), optimised at once with `vmap`.
     - `max_steps`; `tolerance`, `patience`: an Adam start stops when its loss has not
       improved by a relative `tolerance` for `patience` steps (the polish then converges it);
-      `lm_tolerance`: optimistix's rtol/atol for Levenberg-Marquardt (method and polish).
+      `lm_tolerance`: Levenberg-Marquardt (method and polish) stops a start when a step
+      changes no logit-scaled parameter by more than it, or the loss by less than its square
+      (relative).
     - `learning_rate`: Adam's initial step in the transformed (logit) coordinates.
     - `polish`: after Adam, a few Levenberg-Marquardt steps from each start's best point.
     - `peak_weight`: extra weight `1 + peak_weight (F/F_peak)^2` on the samples near peaks.

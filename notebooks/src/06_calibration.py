@@ -28,7 +28,7 @@
 # A study is a small TOML file: the model, the reference curves, the free parameters with
 # bounds, the fit settings. The loss is the squared curve error on each curve's own grid,
 # normalised by its peak; parameters are fitted through bounded (logistic, log-scaled)
-# transforms with Levenberg–Marquardt (optimistix). The curves are the *synthetic* virtual
+# transforms with Levenberg–Marquardt. The curves are the *synthetic* virtual
 # tests of `reference_curves/` (an independent 1-D multi-body model, not the paper's FE):
 # the fitted values say how the DSM best imitates that model.
 

@@ -5,8 +5,8 @@ positive quantities) so that every iterate respects its bounds. The loss is the 
 curve error on each reference curve's own time grid, normalised by the curve's peak; when
 the data carry a filter, the model's prediction passes through the same (differentiable)
 filter. Several starting points are optimised at once with `vmap` in one compiled program
-(Adam with a decaying learning rate, stopped on convergence) or with optimistix
-Levenberg-Marquardt.
+(Adam with a decaying learning rate, stopped on convergence, then a Levenberg-Marquardt
+polish) or with Levenberg-Marquardt alone.
 """
 
 import dataclasses
@@ -432,26 +432,25 @@ def calibrate(study_or_path, output=None, force: bool = False) -> CalibrationRes
     settings = study.fit
     u0 = jnp.asarray(_initial_points(slots, settings, settings.seed))
     t_start = time.perf_counter()
-    polish_steps = 0
+    polish_steps, damping = 0, _optimise.DAMPING[0]
     optimiser = settings.optimiser if nuts else settings.method
     if optimiser == "adam":
         best, best_u, history, steps = _optimise.adam(
             problem, u0, settings.learning_rate, settings.tolerance, settings.max_steps, settings.patience
         )
         polish_steps = 50 if settings.polish or nuts else 0
-    else:
-        best, best_u, steps_per_start = _optimise.levenberg_marquardt(
-            problem, u0, settings.lm_tolerance, settings.max_steps
-        )
-        steps = int(np.max(np.asarray(steps_per_start)))
-        history = np.asarray(best)[None, :]
+    else:  # Levenberg-Marquardt alone: the polish's iterations from the starts
+        best, best_u, steps = np.full(u0.shape[0], np.inf), np.asarray(u0), 0
+        polish_steps, damping = settings.max_steps, _optimise.COLD_DAMPING
     # The polish (or, with polish_steps = 0, one evaluation) gives residuals and Jacobians.
     polished, polished_u, r_all, jac_all, polish_steps = _optimise.polish(
-        problem, np.asarray(best_u), settings.lm_tolerance, polish_steps
+        problem, np.asarray(best_u), settings.lm_tolerance, polish_steps, damping
     )
     better = np.isfinite(polished) & ~(polished >= np.asarray(best))
     best = np.where(better, polished, np.asarray(best))
     best_u = np.where(better[:, None], polished_u, np.asarray(best_u))
+    if optimiser != "adam":
+        steps, polish_steps, history = polish_steps, 0, best[None, :]
     elapsed = time.perf_counter() - t_start
     if not np.any(np.isfinite(best)):
         from ..._errors import SolveError

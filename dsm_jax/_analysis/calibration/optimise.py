@@ -1,10 +1,15 @@
 """The optimisers of a calibration, on the unconstrained parameters `u` of every start at once.
 
 Compiling the differentiated solve dominates the cost of a calibration (seconds, against
-milliseconds a step). So Adam, the Levenberg-Marquardt polish and the standard errors all
-use one compiled program, [`evaluate`][]: residuals and their forward-mode Jacobian for all
-starts. The optimiser loops run in Python around it (a few microseconds a step). The
-optimistix Levenberg-Marquardt solver is the second method (`method = "levenberg-marquardt"`).
+milliseconds a step). So Adam, Levenberg-Marquardt (the polish after Adam, and `method =
+"levenberg-marquardt"` alone) and the standard errors all use one compiled program,
+[`evaluate`][]: residuals and their forward-mode Jacobian for all starts. The optimiser loops
+run in Python around it (a few microseconds a step).
+
+Why not optimistix's `LevenbergMarquardt`: measured on the 4-parameter, 8-start benchmark
+(benchmarks/README.md, "Calibration"), it reached the same optimum but its whole-loop
+program compiled in 59.7 s, against 18.0 s for Adam and the polish together, and it would
+be a second program beside [`evaluate`][] for the same Jacobians.
 """
 
 import dataclasses
@@ -17,6 +22,11 @@ import optax
 
 #: Levenberg-Marquardt damping: initial value, factor on a rejected / accepted step, ceiling.
 DAMPING = (1e-3, 4.0, 1.0 / 3.0, 1e10)
+#: Initial damping from a cold start (`method = "levenberg-marquardt"`): short first steps.
+#: Measured on tests/test_calibrate.py's recovery from starts 2x off: at 1e-3 the first
+#: full Gauss-Newton steps throw all 6 starts onto a bound of the burst-load scale (a local
+#: minimum there); at 1 two, at 1e2 four of the 6 reach the optimum.
+COLD_DAMPING = 1e2
 
 
 def forward_mode(problem):
@@ -84,8 +94,8 @@ def _damped_step(r, jac, damping):
     return step
 
 
-def polish(problem, u0, tolerance: float, max_steps: int):
-    """Levenberg-Marquardt iterations from each start on [`evaluate`][].
+def polish(problem, u0, tolerance: float, max_steps: int, damping: float = DAMPING[0]):
+    """Levenberg-Marquardt iterations from each start on [`evaluate`][], from `damping`.
 
     A start stops when a step changes no `u` entry by more than `tolerance` (logit units)
     or decreases the loss by less than a relative `tolerance**2`, or when no damping gives
@@ -95,7 +105,7 @@ def polish(problem, u0, tolerance: float, max_steps: int):
     """
     u = np.array(u0, dtype=float)
     r, jac, loss, _ = (np.array(a) for a in evaluate(problem, jnp.asarray(u)))
-    damping = np.full(u.shape[0], DAMPING[0])
+    damping = np.full(u.shape[0], float(damping))
     active = np.isfinite(loss)
     iterations = 0
     while np.any(active) and iterations < max_steps:
@@ -112,22 +122,3 @@ def polish(problem, u0, tolerance: float, max_steps: int):
         damping = np.where(accept, damping * DAMPING[2], damping * DAMPING[1])
         active &= ~(small | slow | (damping > DAMPING[3]))
     return loss, u, r, jac, iterations
-
-
-@eqx.filter_jit
-def levenberg_marquardt(problem, u0, tolerance, max_steps: int):
-    """optimistix Levenberg-Marquardt from each start (`vmap`): `(loss, u, steps)`."""
-    import optimistix as optx
-
-    problem = forward_mode(problem)
-    solver = optx.LevenbergMarquardt(rtol=tolerance, atol=tolerance)
-
-    def one(u):
-        sol = optx.least_squares(
-            lambda u, _: problem.residuals(u), solver, u, max_steps=max_steps, throw=False
-        )
-        return sol.value, sol.stats["num_steps"]
-
-    u, steps = jax.vmap(one)(u0)
-    loss = jax.vmap(problem.loss)(u)
-    return jnp.where(jnp.isfinite(loss), loss, jnp.inf), u, steps
