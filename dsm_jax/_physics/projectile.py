@@ -245,20 +245,25 @@ class Projectile(eqx.Module):
         return jnp.where(m_pf > 0, jnp.sqrt(2.0 * self.crush_energy / safe), 0.0)
 
 
+def _check_window(f: str, part, length, keys) -> None:
+    """`part.start`, `part.end` [m] a window inside the projectile, `keys` finite; `f` names it."""
+    for key in ("start", "end", *keys):
+        _check.finite(f"{f}.{key}", getattr(part, key))
+    _check.require(part.start >= 0, f"{f}.start", part.start, "must be >= 0 (the nose)")
+    _check.require(part.end > part.start, f"{f}.end", part.end, f"must be > start = {part.start:.6g} m")
+    _check.require(
+        part.end <= length * (1 + GEOMETRY_TOL),
+        f"{f}.end",
+        part.end,
+        f"must be <= the projectile length {length:.6g} m (the window lies inside the projectile)",
+    )
+
+
 def _pieces(length, segments: Sequence[Segment], distribution: Distribution | None):
     rows = []
     for i, seg in enumerate(segments):
         f = f"projectile.segment[{i}]"
-        for key in ("start", "end", "mass", "burst_load"):
-            _check.finite(f"{f}.{key}", getattr(seg, key))
-        _check.require(seg.start >= 0, f"{f}.start", seg.start, "must be >= 0 (the nose)")
-        _check.require(seg.end > seg.start, f"{f}.end", seg.end, f"must be > start = {seg.start:.6g} m")
-        _check.require(
-            seg.end <= length * (1 + GEOMETRY_TOL),
-            f"{f}.end",
-            seg.end,
-            f"must be <= the projectile length {length:.6g} m",
-        )
+        _check_window(f, seg, length, ("mass", "burst_load"))
         _check.non_negative(f"{f}.mass", seg.mass)
         _check.non_negative(f"{f}.burst_load", seg.burst_load)
         mu = seg.mass / (seg.end - seg.start)
@@ -347,16 +352,7 @@ def _components(length, components: Sequence[Component]) -> Components:
         f = f"projectile.component[{i}] ({c.name!r})"
         if names.count(c.name) != 1:
             raise ConfigError(f"{f}.name = {c.name!r}: component names must be unique")
-        for key in ("start", "end", "mass", "stiffness"):
-            _check.finite(f"{f}.{key}", getattr(c, key))
-        _check.require(c.start >= 0, f"{f}.start", c.start, "must be >= 0 (the nose)")
-        _check.require(c.end > c.start, f"{f}.end", c.end, f"must be > start = {c.start:.6g} m")
-        _check.require(
-            c.end <= length * (1 + GEOMETRY_TOL),
-            f"{f}.end",
-            c.end,
-            f"the window must lie inside the projectile (length {length:.6g} m)",
-        )
+        _check_window(f, c, length, ("mass", "stiffness"))
         _check.positive(f"{f}.mass", c.mass)
         _check.positive(f"{f}.stiffness", c.stiffness)
         _contact_law(c, f)
