@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import dsm_jax
+from dsm_jax._analysis.sensitivity import ATOL, MAX_STEPS, RTOL
 from dsm_jax._solver.solve import still_running
 from dsm_reference.sharp import sharp_simulate
 from tests.helpers import (
@@ -26,9 +27,12 @@ from tests.helpers import (
     case_from_model,
     motor,
     substitute_model,
+    with_options,
 )
 
 MU = SUB_SHELL_MASS / SUB_LENGTH  # kg/m
+#: The tolerances of the sensitivity solves (dsm_jax._analysis.sensitivity).
+TIGHT = dict(rtol=RTOL, atol=ATOL, max_steps=MAX_STEPS)
 
 
 def one_motor_constant_velocity(smoothing=1e-3):
@@ -217,36 +221,54 @@ def test_elasticities_match_central_differences_of_the_sharp_model(target, durat
     np.testing.assert_allclose(dk / y, ref_k / ref, rtol=1e-2)
 
 
+def _sharp_pulse_maxima(model, v, ts, split):
+    """The sharp model's largest force before and after the time `split` [s]."""
+    force = sharp_simulate(case_from_model(model), v, ts)["force"]
+    return force[ts < split].max(), force[ts >= split].max()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "target, duration",
-    [
-        ("rigid", 1.6e-3),
-        pytest.param(
-            "deformable",
-            2.5e-3,
-            marks=pytest.mark.xfail(
-                reason="on the plate one second difference of 0.35 at a single velocity in 80-120 m/s, "
-                "not yet explained (possibly where the largest peak moves from one pulse to the other, "
-                "a true kink of the maximum)"
-            ),
-        ),
-    ],
+    "target, duration, tolerances", [("rigid", 1.6e-3, None), ("deformable", 2.5e-3, TIGHT)]
 )
-def test_elasticities_are_smooth_along_a_velocity_sweep(target, duration):
+def test_elasticities_are_smooth_along_a_velocity_sweep(target, duration, tolerances):
     """Elasticities of peak force and impulse at 1 m/s steps over 80-120 m/s on a 2,001-point
     grid: no jumps from sample to sample (second differences below 2e-3; on the grid maximum
-    and a trapezoid they jumped by 0.02-0.1 at 5 m/s steps)."""
+    and a trapezoid they jumped by 0.02-0.1 at 5 m/s steps), except where the largest peak
+    moves from one motor's pulse to the other's, a kink of the physical peak.
+
+    On the plate that happens between 84 and 85 m/s: below, motor 2's pulse is the higher
+    (t_peak 0.83 ms), above, motor 1's (0.30 ms); the peak's velocity elasticity jumps from
+    0.678 to 1.026 (the one second difference of 0.35 seen before). The sharp model switches
+    there too (its two maxima: 61.00 / 61.20 kN at 84 m/s, 61.75 / 61.70 kN at 85 m/s). Each
+    side is smooth at the sensitivity tolerances (rtol 1e-9: second differences <= 3e-4);
+    at the model's default rtol 1e-6 the plate's derivatives carry the discretisation's
+    noise (measured: 2.1e-3 in the impulse's, 3.8e-3 in motor 2's peak's), so this target
+    runs at the tolerances `local_sensitivity` uses."""
     ts = np.linspace(0.0, duration, 2001)
     base = substitute_model(target)
+    if tolerances is not None:
+        base = with_options(base, **tolerances)
 
     def run(velocity, k_factor):
         sol = dsm_jax.solve(_with_stiffness(base, k_factor), velocity, ts, uniform=True)
-        return jnp.stack([sol.peak_force, sol.impulse])
+        return jnp.stack([sol.peak_force, sol.impulse]), sol.peak_time
 
-    vs = jnp.arange(80.0, 121.0)
-    y = np.asarray(jax.jit(jax.vmap(run, (0, None)))(vs, 1.0))
-    dv, dk = jax.jit(jax.vmap(jax.jacrev(run, (0, 1)), (0, None)))(vs, 1.0)
-    for e in (np.asarray(dv) * np.asarray(vs)[:, None] / y, np.asarray(dk) / y):
+    vs = np.arange(80.0, 121.0)
+    y, t_peak = (np.asarray(a) for a in jax.jit(jax.vmap(run, (0, None)))(vs, 1.0))
+    dv, dk = jax.jit(jax.vmap(jax.jacrev(lambda v, k: run(v, k)[0], (0, 1)), (0, None)))(vs, 1.0)
+    # Where the peak moves to another pulse, t_peak jumps by far more than it drifts.
+    switch = np.flatnonzero(np.abs(np.diff(t_peak)) > 0.1e-3)
+    if target == "deformable":
+        assert switch.tolist() == [4]  # between 84 and 85 m/s
+        split = 0.5 * (t_peak[4] + t_peak[5])
+        at_84, at_85 = (
+            _sharp_pulse_maxima(base, v, np.linspace(0.0, duration, 20001), split) for v in vs[4:6]
+        )
+        assert at_84[0] < at_84[1] and at_85[0] > at_85[1]  # the sharp peak switches there too
+    else:
+        assert switch.size == 0
+    for e in (np.asarray(dv) * vs[:, None] / y, np.asarray(dk) / y):
         assert np.all(np.isfinite(e))
-        assert np.max(np.abs(np.diff(e, 2, axis=0))) < 2e-3
+        for side in np.split(e, switch + 1):
+            assert np.max(np.abs(np.diff(side, 2, axis=0))) < 2e-3
