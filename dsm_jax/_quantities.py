@@ -29,6 +29,29 @@ QUANTITIES = {
     "burst_scale": ("dimensionless", "1", "", 1.0, "non_negative"),
     "mass_scale": ("dimensionless", "1", "", 1.0, "positive"),
 }
+
+
+def _column_units() -> dict[str, str]:
+    """Column suffix -> unit of the column's values, longest suffix first: the inputs' (angles
+    in deg) and the summary outputs' (`impulse_Ns`)."""
+    units = {suffix: unit if factor == 1.0 else suffix for _, unit, suffix, factor, _ in QUANTITIES.values()}
+    units["Ns"] = "N*s"
+    return dict(sorted(((k, v) for k, v in units.items() if k), key=lambda kv: -len(kv[0])))
+
+
+#: Column suffix -> unit (SI but for angles): `velocity_m_s` is in m/s, `peak_force_N` in N.
+COLUMN_UNITS = _column_units()
+
+
+def column_unit(column: str) -> str | None:
+    """Unit of a table column read from its name (`peak_force_N` -> `N`, `gamma_deg` -> `deg`,
+    `impulse_Ns` -> `N*s`); None for a column without a unit suffix."""
+    for suffix, unit in COLUMN_UNITS.items():
+        if column.endswith("_" + suffix):
+            return unit
+    return None
+
+
 #: Inputs that belong to a component: all of them, or one by name (`k_e[motor 1]`).
 PER_COMPONENT = (
     "k_e",

@@ -37,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._errors import ConfigError, SolveError
+from .._quantities import column_unit
 from .._solver.batch import in_chunks
 from .._solver.compile import filter_jit
 from .._solver.simulate import Scenario, failure_reasons, time_grid
@@ -55,11 +56,8 @@ RTOL, ATOL, MAX_STEPS = 1e-9, 1e-12, 8192
 
 
 def output_unit(name: str) -> str:
-    """SI unit of a summary output, read from its name (`peak_force_N` -> `N`)."""
-    for suffix, unit in (("_Ns", "N*s"), ("_N", "N"), ("_s", "s"), ("_m", "m")):
-        if name.endswith(suffix):
-            return unit
-    return "1"
+    """SI unit of a summary output, read from its name (`peak_force_N` -> `N`; `1` without a unit)."""
+    return column_unit(name) or "1"
 
 
 def derivative_unit(output: str, inp: _inputs.Input) -> str:

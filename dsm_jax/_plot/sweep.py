@@ -2,19 +2,9 @@
 
 import numpy as np
 
+from .._quantities import COLUMN_UNITS
 from .figure import new_figure, save
 
-_UNITS = (
-    ("Ns", "N s"),
-    ("N", "N"),
-    ("m_s", "m/s"),
-    ("Ns_m", "N s/m"),
-    ("N_m", "N/m"),
-    ("deg", "deg"),
-    ("kg", "kg"),
-    ("s", "s"),
-    ("m", "m"),
-)
 _SKIP = {"case_index", "case", "velocity_m_s", "impact", "valid", "force", "ts"}
 
 
@@ -27,9 +17,9 @@ def _inputs(table) -> list[str]:
 
 def _label(column: str) -> str:
     """Axis label of a column: `velocity_m_s` -> `velocity [m/s]`."""
-    for suffix, unit in _UNITS:
+    for suffix, unit in COLUMN_UNITS.items():
         if column.endswith("_" + suffix):
-            return f"{column.removesuffix('_' + suffix).replace('_', ' ')} [{unit}]"
+            return f"{column.removesuffix('_' + suffix).replace('_', ' ')} [{unit.replace('*', ' ')}]"
     return column.replace("_", " ")
 
 
