@@ -26,6 +26,7 @@ from .._solver.simulate import (
     check_memory,
     estimate_duration,
     failure_reasons,
+    spaced_grid,
     time_grid,
 )
 from .._solver.solve import is_uniform, solve, still_running
@@ -70,8 +71,7 @@ def study_grid(scenario: Scenario, inputs, values) -> np.ndarray:
     longest = _extreme_model(scenario, inputs, values, {"t_f": np.max, "m_t": np.max, "k_t": np.min})
     duration = max(estimate_duration(longest, v_min), scenario.duration or 0.0)
     if scenario.duration and scenario.samples:
-        samples = math.ceil((scenario.samples - 1) * duration / scenario.duration - 1e-9) + 1
-        return np.linspace(0.0, duration, samples)
+        return spaced_grid(duration, scenario.duration / (scenario.samples - 1))
     finest = _extreme_model(scenario, inputs, values, {"t_f": np.min})
     return time_grid(scenario.replace(model=finest, duration=duration), v_min)
 

@@ -35,7 +35,7 @@ import numpy as np
 from .._analysis import inputs as _inputs
 from .._analysis.sweep import study_grid
 from .._errors import ConfigError
-from .._solver.simulate import Scenario, check_memory
+from .._solver.simulate import Scenario, check_memory, spaced_grid
 from .._solver.summary import OUTPUTS
 from .outputs import check_file, write_with
 from .toml import check_keys, read_toml
@@ -336,9 +336,7 @@ def study_times(study: SweepStudy) -> np.ndarray:
     if study.duration is not None:
         return np.linspace(0.0, study.duration, study.time_points or 2001)
     grids = [study_grid(sc, study.names, study.values) for _, sc in study.scenarios]
-    duration = max(g[-1] for g in grids)
-    spacing = min(g[1] - g[0] for g in grids)
-    return np.linspace(0.0, duration, int(np.ceil(duration / spacing - 1e-9)) + 1)
+    return spaced_grid(max(g[-1] for g in grids), min(g[1] - g[0] for g in grids))
 
 
 def run_sweep(

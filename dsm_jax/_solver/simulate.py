@@ -162,6 +162,11 @@ def time_grid(scenario: Scenario, velocity: float | None = None) -> np.ndarray:
     return np.linspace(0.0, duration, samples)
 
 
+def spaced_grid(duration: float, spacing: float) -> np.ndarray:
+    """The uniform grid [s] on `[0, duration]` with the fewest points spaced at most `spacing` [s]."""
+    return np.linspace(0.0, duration, math.ceil(duration / spacing - 1e-9) + 1)
+
+
 def grid_size(scenario: Scenario, velocity: float | None = None) -> tuple[float, int]:
     """`(duration [s], samples)` of [`time_grid`][], without building the grid."""
     velocity = scenario.velocity if velocity is None else velocity
