@@ -87,6 +87,87 @@ def test_second_process_loads_the_programs_of_the_first(tmp_path):
     assert not entries(tmp_path / "xdg")
 
 
+# `dsm_jax.simulate` on a preset, as a user's script runs it; the cache events and the
+# programs JAX declined to write (its log says which, and why: host callbacks, ...).
+SIMULATE = textwrap.dedent(
+    """
+    import json
+    import logging
+    from collections import Counter
+
+    import jax
+    import numpy as np
+
+    events = Counter()
+    jax.monitoring.register_event_listener(lambda name, **kw: events.update([name]))
+    declined = []
+
+    class Declined(logging.Handler):
+        def emit(self, record):
+            if record.getMessage().startswith("Not writing persistent cache entry"):
+                declined.append(record.getMessage())
+
+    compiler_log = logging.getLogger("jax._src.compiler")
+    compiler_log.addHandler(Declined(logging.DEBUG))
+    compiler_log.setLevel(logging.DEBUG)
+
+    import dsm_jax
+
+    prediction = dsm_jax.simulate(dsm_jax.preset("substitute_rigid_k6"))
+    print(json.dumps({
+        "peak": float(np.max(prediction.force)),
+        "requests": events["/jax/compilation_cache/compile_requests_use_cache"],
+        "hits": events["/jax/compilation_cache/cache_hits"],
+        "misses": events["/jax/compilation_cache/cache_misses"],
+        "declined": declined,
+    }))
+    """
+)
+
+
+def test_no_host_callbacks_in_the_solve_program():
+    """JAX writes no program with a host callback (`pure_callback`, `io_callback`, an equinox
+    run-time check) to its cache: the solve, one curve and a batch, has none."""
+    import jax
+    import jax.extend.core as jex
+    import jax.numpy as jnp
+
+    import dsm_jax
+
+    def callbacks(jaxpr) -> list[str]:
+        found = []
+        for eqn in jaxpr.eqns:
+            if "callback" in eqn.primitive.name:
+                found.append(eqn.primitive.name)
+            for param in eqn.params.values():
+                for sub in param if isinstance(param, (list, tuple)) else [param]:
+                    if isinstance(sub, jex.ClosedJaxpr):
+                        found += callbacks(sub.jaxpr)
+                    elif isinstance(sub, jex.Jaxpr):
+                        found += callbacks(sub)
+        return found
+
+    model = dsm_jax.preset("substitute_rigid_k6").model
+    ts = jnp.linspace(0.0, 4e-3, 101)
+    one = jax.make_jaxpr(lambda v: dsm_jax.solve(model, v, ts, uniform=True))(100.0)
+    batch = jax.make_jaxpr(jax.vmap(lambda v: dsm_jax.solve(model, v, ts, uniform=True)))(jnp.ones(2))
+    assert callbacks(one.jaxpr) == [] and callbacks(batch.jaxpr) == []
+
+
+@pytest.mark.slow
+def test_second_process_loads_the_solve_program_from_the_cache(tmp_path):
+    """A second `dsm_jax.simulate` process compiles nothing: every program of the first one,
+    the solve included, was written, and is found again."""
+    env = {"DSM_JAX_CACHE_DIR": str(tmp_path / "cache"), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    first = run(SIMULATE, **env)
+    assert first["declined"] == []
+    assert first["requests"] >= 1 and first["requests"] == first["misses"] + first["hits"]
+    second = run(SIMULATE, **env)
+    assert second["declined"] == []
+    assert second["misses"] == 0 and second["hits"] == second["requests"] == first["requests"]
+    assert second["peak"] == first["peak"]
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(sys.platform in ("win32", "darwin"), reason="the XDG cache folder is the Linux default")
 def test_default_folder_is_the_users_cache_folder(tmp_path):
