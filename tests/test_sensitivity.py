@@ -49,6 +49,11 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "examples" / "substitute_k6.toml"
 INPUTS = ["velocity", "k_e", "t_f", "x_plas", "burst_scale", "mass[motor 1]", "position[motor 2]", "gamma"]
 GAMMA = math.radians(80.0)  # away from the stationary point of sin(gamma) at 90 deg
+THRESHOLD = 47e3  # N, 60 % of the peak: four crossings, two in each motor's pulse
+# Its elasticities against the sharp model: measured k_e, gamma 1e-6 relative, t_f 1.6e-5, the
+# burst scale and motor 1's mass 4e-5, velocity 4.9e-4; x_plas and motor 2's position, which
+# only shift motor 2's contact (smoothed over the band eps L), 7e-5 and 5.7e-4 absolute.
+RTOL_ABOVE, ATOL_ABOVE = 1e-3, 1e-3
 REL_STEP = 1e-5
 REL_TOL = 3e-3
 
@@ -66,7 +71,7 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def local(scenario):
-    return dsm_jax.local_sensitivity(scenario, INPUTS)
+    return dsm_jax.local_sensitivity(scenario, INPUTS, threshold=THRESHOLD)
 
 
 def test_derivatives_match_central_differences(scenario, local):
@@ -116,7 +121,8 @@ def _check_against_central_differences(
     )
     rows = np.concatenate([x + np.diag(steps), x - np.diag(steps)])
     ts = dsm_jax.time_grid(scenario)
-    out = dsm_jax.evaluate_cases(tight, names, rows, ts=ts)
+    threshold = THRESHOLD if "time_above_threshold_s" in local.outputs else None
+    out = dsm_jax.evaluate_cases(tight, names, rows, ts=ts, threshold=threshold)
     d = len(names)
     checked = 0
     for k, name in enumerate(local.outputs):
@@ -172,6 +178,49 @@ def _check_peak_time_against_sharp(scenario, local, names, rel_step=1e-4):
     assert np.sum(np.abs(fd) > 5e-4) >= 3
 
 
+def _sharp_time_above(model, velocity, ts, threshold):
+    """The sharp model's time [s] above `threshold`: each crossing found on `ts`, then on a
+    2,001-point grid over its interval (linear between those, 1/2000 of a sample apart)."""
+    case = case_from_model(model)
+    over = (sharp_simulate(case, velocity, ts)["force"] > threshold).astype(float)
+    total = float(np.sum(0.5 * (over[1:] + over[:-1]) * np.diff(ts)))  # whole intervals
+    for i in np.flatnonzero(over[1:] != over[:-1]):
+        fine = np.linspace(ts[i], ts[i + 1], 2001)
+        f = sharp_simulate(case, velocity, fine)["force"] - threshold
+        j = int(np.flatnonzero((f[1:] > 0) != (f[:-1] > 0))[0])
+        t_cross = fine[j] + (fine[j + 1] - fine[j]) * f[j] / (f[j] - f[j + 1])
+        inside = (ts[i + 1] - t_cross) if over[i + 1] > 0 else (t_cross - ts[i])
+        total += inside - 0.5 * (ts[i + 1] - ts[i])  # the share above, not half the interval
+    return total
+
+
+def test_time_above_threshold_elasticities_match_the_sharp_model(scenario, local):
+    """Elasticities of time_above_threshold_s against central differences (relative steps
+    1e-4; positions: 1 % of the smoothing band) of the sharp model's time above 47 kN."""
+    model = scenario.model
+    ts = np.asarray(dsm_jax.time_grid(scenario))
+    inputs = [_inputs.resolve(n, model) for n in INPUTS]
+    x, velocity = local.nominal, float(local.velocity)
+    ref = _sharp_time_above(model, velocity, ts, THRESHOLD)
+    k = local.outputs.index("time_above_threshold_s")
+    assert local.values[k] == pytest.approx(ref, rel=1e-5)
+    fd = np.empty(len(INPUTS))
+    for j, name in enumerate(INPUTS):
+        position = name.startswith("position") or name == "x_plas"
+        step = (
+            0.01 * float(model.smoothing) * float(model.projectile.length) if position else 1e-4 * abs(x[j])
+        )
+        pm = []
+        for sign in (1.0, -1.0):
+            row = x.copy()
+            row[j] += sign * step
+            m, v = _inputs.apply(model, velocity, inputs, jnp.asarray(row))
+            pm.append(_sharp_time_above(m, float(v), ts, THRESHOLD))
+        fd[j] = (pm[0] - pm[1]) / (2 * step) * x[j] / ref
+    np.testing.assert_allclose(local.elasticities[k], fd, rtol=RTOL_ABOVE, atol=ATOL_ABOVE)
+    assert np.sum(np.abs(fd) > 0.1) >= 4  # velocity, k_e, t_f, a motor's mass, gamma
+
+
 def test_peak_time_elasticities_match_the_sharp_model(scenario, local):
     _check_peak_time_against_sharp(scenario, local, INPUTS)
 
@@ -219,10 +268,10 @@ def test_zero_input_has_no_elasticity():
 def test_velocity_sweep_equals_local_cases(scenario, local, tmp_path):
     velocities = [100.0, float(scenario.velocity)]
     ts = dsm_jax.time_grid(scenario)
-    sweep = dsm_jax.velocity_sensitivity(scenario, INPUTS, velocities, ts=ts, chunk=1)
+    sweep = dsm_jax.velocity_sensitivity(scenario, INPUTS, velocities, ts=ts, chunk=1, threshold=THRESHOLD)
     assert sweep.elasticities.shape == (2, len(local.outputs), len(INPUTS))
     np.testing.assert_allclose(sweep.derivatives[1], local.derivatives, rtol=1e-10, equal_nan=True)
-    first = dsm_jax.local_sensitivity(scenario, INPUTS, 100.0, ts=ts)
+    first = dsm_jax.local_sensitivity(scenario, INPUTS, 100.0, ts=ts, threshold=THRESHOLD)
     np.testing.assert_allclose(sweep.derivatives[0], first.derivatives, rtol=1e-10, equal_nan=True)
     assert sweep.nominal[0, 0] == 100.0
     dsm_jax.plot_tornado(local, tmp_path / "t.png")

@@ -24,6 +24,7 @@ import pytest
 import dsm_jax
 from dsm_jax._cli.main import main
 from dsm_jax._io.sweep_study import read_table, shard_cases, sweep_from_dict
+from dsm_jax._solver.summary import time_above
 from tests.helpers import K6_VELOCITY, with_options
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
@@ -79,7 +80,8 @@ def test_sweep_equals_single_simulate(scenario, swept):
         expected = np.sin(gamma) * np.asarray(single.contact_velocity) * np.sqrt(k * np.asarray(comp.mass))
         got = [swept["peak_motor_1_N"][i], swept["peak_motor_2_N"][i]]
         assert rel(got, expected) < 1e-6
-        above = np.trapezoid((np.asarray(single.force) > 40e3).astype(float), TS)
+        # the same crossings between the single solve's samples (batched and single agree to round-off)
+        above = float(time_above(jnp.asarray(TS), jnp.asarray(single.force), 40e3))
         assert abs(swept["time_above_threshold_s"][i] - above) <= 1e-12
         c = dsm_jax.classify(model, scenario.classification, v)
         assert (swept["impact"][i], bool(swept["valid"][i])) == (c.impact, c.valid)

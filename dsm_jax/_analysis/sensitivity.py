@@ -19,13 +19,13 @@ neither has a derivative, and the one reported is that of one side. Where the pe
 a jump of the force (a burst-load step up) it is taken at a sample time, and the
 derivative of `t_peak_s` there is 0, not that of the jump's time.
 
-Entries without a meaning are NaN and say why in `notes`:
+`time_above_threshold_s` has its threshold crossings found between the output samples
+([`dsm_jax._solver.summary.time_above`][]): it moves with them, and its derivative is that
+of the crossing times, `-(dP/dp) / (dP/dt)` at each.
 
-- `time_above_threshold_s` is a sum over grid samples above the threshold, piecewise
-  constant in the inputs: its derivative is 0 almost everywhere and undefined at the jumps,
-  so none is reported;
-- an elasticity is undefined where `y_k = 0` (no deflection on a rigid target, a component
-  never reached) or `p_j = 0` (e.g. `c_t = 0`, `x_plas = 0`): there the derivative stands.
+An elasticity is undefined where `y_k = 0` (no deflection on a rigid target, a component
+never reached) or `p_j = 0` (e.g. `c_t = 0`, `x_plas = 0`): it is NaN there, with a note in
+`notes`, and the derivative stands.
 """
 
 import dataclasses
@@ -45,10 +45,6 @@ from .._solver.solve import solve
 from .._solver.summary import OUTPUTS, component_column, summarize
 from . import inputs as _inputs
 
-#: Outputs that are piecewise constant in the inputs, and why no derivative is reported.
-NOT_DIFFERENTIABLE = {
-    "time_above_threshold_s": "sum over grid samples above the threshold: piecewise constant in the inputs",
-}
 #: Solver tolerances of the sensitivity solves: diffrax freezes the step sizes under
 #: differentiation, so the derivative is that of the primal's discretisation; tight
 #: tolerances make it the converged one (tests/test_gradients.py).
@@ -161,9 +157,6 @@ def _output_names(model, with_threshold: bool) -> tuple[str, ...]:
 def _elasticity_notes(outputs, inputs, x, y, e) -> dict:
     notes = {}
     for k, out in enumerate(outputs):
-        if out in NOT_DIFFERENTIABLE:
-            notes[out] = NOT_DIFFERENTIABLE[out]
-            continue
         zero = y[..., k] == 0
         if np.any(zero):
             where = "" if zero.size == 1 else f" at {int(np.sum(zero))} of {zero.size} velocities"
@@ -227,9 +220,6 @@ def _run(scenario: Scenario, names, velocities: np.ndarray, ts, threshold, rtol,
     outputs = _output_names(model, threshold is not None)
     y = np.stack([out[0][o] for o in outputs], axis=-1)
     jac = np.stack([out[1][o] for o in outputs], axis=-2)
-    for k, out in enumerate(outputs):
-        if out in NOT_DIFFERENTIABLE:
-            jac[:, k, :] = np.nan
     with np.errstate(divide="ignore", invalid="ignore"):
         e = jac * x[:, None, :] / y[:, :, None]
     e[(y[:, :, None] == 0) | (x[:, None, :] == 0) | ~np.isfinite(e)] = np.nan

@@ -1,9 +1,10 @@
 """Scalar summary outputs of one impact (what sweeps tabulate and sensitivities differentiate)."""
 
+import jax
 import jax.numpy as jnp
 
 from .._physics.model import DroneStrikeModel
-from .solve import ImpactSolution
+from .solve import ImpactSolution, _cubic
 
 #: Summary outputs that every case has, with their units in the names.
 OUTPUTS = ("peak_force_N", "t_peak_s", "impulse_Ns", "max_deflection_m")
@@ -24,7 +25,7 @@ def summarize(model: DroneStrikeModel, sol: ImpactSolution, threshold=None) -> d
       for a half-sine pulse, the largest contact force at an elastic-plastic body's front
       on the interpolant (0 where the crush front never reached it);
     - `time_above_threshold_s` when `threshold` [N] is given: time with `P > threshold`
-      on the output grid.
+      on the output grid, crossings interpolated ([`time_above`][]).
     """
     out = {
         "peak_force_N": sol.peak_force,
@@ -38,8 +39,33 @@ def summarize(model: DroneStrikeModel, sol: ImpactSolution, threshold=None) -> d
         for i, name in enumerate(comp.names):
             out[component_column(name)] = amplitude[i]
     if threshold is not None:
-        dt = jnp.diff(sol.ts)
-        above = (sol.force > threshold).astype(sol.force.dtype)
-        # Each interval counts by the share of its two ends above the threshold.
-        out["time_above_threshold_s"] = jnp.sum(0.5 * (above[1:] + above[:-1]) * dt)
+        out["time_above_threshold_s"] = time_above(sol.ts, sol.force, threshold)
     return out
+
+
+def time_above(ts, force, threshold):
+    """Time [s] with `force > threshold` [N], crossings found between the samples.
+
+    An interval whose ends lie on either side counts by the share before or after its
+    crossing, which is the root of the cubic Hermite through the interval's two samples with
+    central-difference slopes (Newton from the linear guess; the last step's derivative is
+    the implicit-function one). So the result and its derivative move with the crossing
+    times, not by whole samples: with linear interpolation the derivative in the velocity is
+    3 % off on the substitute's 1 us grid (the shifts of the two crossings nearly cancel).
+    """
+    a, b = force[:-1] - threshold, force[1:] - threshold
+    crosses = (a > 0) != (b > 0)
+    dt = jnp.diff(ts)
+    slope = jnp.gradient(force, ts)
+    c0, c1, c2, c3 = _cubic(a, b, dt * slope[:-1], dt * slope[1:])
+    span = jnp.where(crosses, a - b, 1.0)
+    theta = jax.lax.stop_gradient(jnp.clip(a / span, 0.0, 1.0))
+    for i in range(4):
+        value = c0 + theta * (c1 + theta * (c2 + theta * c3))
+        rate = c1 + theta * (2.0 * c2 + 3.0 * theta * c3)
+        rate = jnp.where(crosses & (jnp.abs(rate) > 0), rate, -span)
+        theta = jnp.clip(theta - value / rate, 0.0, 1.0)
+        if i < 3:
+            theta = jax.lax.stop_gradient(theta)
+    share = jnp.where(crosses, jnp.where(a > 0, theta, 1.0 - theta), jnp.where(a > 0, 1.0, 0.0))
+    return jnp.sum(share * dt)

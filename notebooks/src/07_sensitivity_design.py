@@ -46,9 +46,10 @@ INPUTS = ["velocity", "k_e", "t_f", "x_plas", "burst_scale", "mass[motor 1]", "p
 # ## Local elasticities at the nominal case
 #
 # `local_sensitivity` differentiates every summary output with forward-mode AD (one
-# Jacobian, all inputs at once). Outputs that are piecewise constant on the output grid
-# (the time of the peak) get no derivative, and elasticities of an output that is 0 (no
-# deflection on a rigid wall) are undefined: those entries are `n/a`, with a note.
+# Jacobian, all inputs at once). The peak and its time are found on the solution's
+# interpolant, so their derivatives are those of the true peak, not of a grid sample.
+# Elasticities of an output that is 0 (no deflection on a rigid wall) are undefined: those
+# entries are `n/a`, with a note.
 
 # %%
 local = dsm_jax.local_sensitivity(scenario, INPUTS)
