@@ -44,25 +44,25 @@ class Input:
 
     @property
     def kind(self) -> str:
-        return QUANTITIES[self.quantity][0]
+        return QUANTITIES[self.quantity].kind
 
     @property
     def unit(self) -> str:
         """SI unit of the values passed to [`apply`][]."""
-        return QUANTITIES[self.quantity][1]
+        return QUANTITIES[self.quantity].unit
 
     @property
     def column(self) -> str:
         """Column name with its unit, e.g. `velocity_m_s`, `gamma_deg`, `k_e_motor_1_N_m`."""
         base = self.quantity if self.component is None else f"{self.quantity}_{self.component}"
         base = re.sub(r"\W+", "_", base).strip("_")
-        suffix = QUANTITIES[self.quantity][2]
+        suffix = QUANTITIES[self.quantity].column_suffix
         return f"{base}_{suffix}" if suffix else base
 
     @property
     def column_factor(self) -> float:
         """Factor from the SI value to the column's unit (rad -> deg)."""
-        return QUANTITIES[self.quantity][3]
+        return QUANTITIES[self.quantity].column_factor
 
 
 def input_names() -> tuple[str, ...]:
@@ -205,7 +205,7 @@ def check_values(inp: Input, values, model: DroneStrikeModel, field: str | None 
     field = field or inp.name
     arr = np.asarray(values, dtype=float)
     bad = ~np.isfinite(arr)
-    rule = QUANTITIES[inp.quantity][4]
+    rule = QUANTITIES[inp.quantity].rule
     if rule == "positive":
         bad |= ~(arr > 0)
         text = "must be > 0"

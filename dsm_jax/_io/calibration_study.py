@@ -15,10 +15,9 @@ from .._quantities import CALIBRATED, PER_COMPONENT, QUANTITIES
 from .toml import check_keys, read_toml
 from .units import to_si
 
-#: Free parameters: kind of quantity, SI unit, whether a log transform suits it.
-#: Parameter -> (pint kind, SI unit, log scale by default), from the one registry.
+#: Free parameters -> (pint kind, SI unit, log scale by default), from the one registry.
 PARAMETERS = {
-    **{name: (QUANTITIES[name][0], QUANTITIES[name][1], log) for name, log in CALIBRATED.items()},
+    **{name: (QUANTITIES[name].kind, QUANTITIES[name].unit, log) for name, log in CALIBRATED.items()},
     "time_shift": ("time", "s", False),
 }
 _TARGET_PARAMETERS = ("k_t", "c_t", "m_t")

@@ -3,23 +3,7 @@
 import functools
 
 from .._errors import ConfigError
-
-#: Physical kinds of input: the SI unit every value is converted to.
-SI_UNITS = {
-    "length": "m",
-    "time": "s",
-    "mass": "kg",
-    "velocity": "m/s",
-    "force": "N",
-    "stiffness": "N/m",
-    "damping": "N*s/m",
-    "mass_per_length": "kg/m",
-    "angle": "rad",
-    "stress": "Pa",
-    "density": "kg/m^3",
-    "energy": "J",
-    "impulse": "N*s",
-}
+from .._quantities import SI_UNITS
 
 
 @functools.cache
