@@ -20,6 +20,7 @@ from .._physics.model import DroneStrikeModel
 from .batch import in_chunks
 from .compile import filter_jit
 from .solve import ImpactSolution, is_uniform, solve, still_running
+from .summary import OUTPUT_FIELDS
 
 #: Velocities solved per compiled call in a batch (bounds memory; one program for any n).
 CHUNK = 1024
@@ -226,10 +227,7 @@ class Prediction:
 
             row = {
                 "velocity_m_s": float(v),
-                "peak_force_N": float(pick(sol.peak_force)),
-                "t_peak_s": float(pick(sol.peak_time)),
-                "impulse_Ns": float(pick(sol.impulse)),
-                "max_deflection_m": float(pick(sol.max_deflection)),
+                **{name: float(pick(getattr(sol, field))) for name, field in OUTPUT_FIELDS.items()},
                 "crush_end_s": float(pick(sol.crush_end_time)),
                 "num_steps": int(pick(sol.num_steps)),
                 "components": [

@@ -6,8 +6,14 @@ import jax.numpy as jnp
 from .._physics.model import DroneStrikeModel
 from .solve import ImpactSolution, _cubic
 
-#: Summary outputs that every case has, with their units in the names.
-OUTPUTS = ("peak_force_N", "t_peak_s", "impulse_Ns", "max_deflection_m")
+#: Summary outputs that every case has (units in the names) -> their field of `ImpactSolution`.
+OUTPUT_FIELDS = {
+    "peak_force_N": "peak_force",
+    "t_peak_s": "peak_time",
+    "impulse_Ns": "impulse",
+    "max_deflection_m": "max_deflection",
+}
+OUTPUTS = tuple(OUTPUT_FIELDS)
 
 
 def component_column(name: str) -> str:
@@ -27,12 +33,7 @@ def summarize(model: DroneStrikeModel, sol: ImpactSolution, threshold=None) -> d
     - `time_above_threshold_s` when `threshold` [N] is given: time with `P > threshold`
       on the output grid, crossings interpolated ([`time_above`][]).
     """
-    out = {
-        "peak_force_N": sol.peak_force,
-        "t_peak_s": sol.peak_time,
-        "impulse_Ns": sol.impulse,
-        "max_deflection_m": sol.max_deflection,
-    }
+    out = {name: getattr(sol, field) for name, field in OUTPUT_FIELDS.items()}
     comp = model.projectile.components
     if comp.count:
         amplitude = model.target.normal_factor() * sol.component_peak
