@@ -14,8 +14,8 @@ differ by rounding), so that geometric checks must use a tolerance relative to L
 - A few drones against the sharp, event-based reference (dsm_reference/sharp.py).
 
 Default suite: 6 drones (each new structure compiles: 20-50 s on a loaded 2-core VM); `-m slow`:
-1,000, and 10 against the reference (the curve within 1 % of the peak outside the crush
-end's smoothing band, the impulse to 0.5 %; a recorded xfail: one drone is 1.26 % off).
+1,000, and 10 against the reference (the curve within 1 % of the peak outside the smoothed
+switches' bands, the impulse to 0.5 %).
 """
 
 import math
@@ -188,27 +188,28 @@ def check_against_sharp(scenario) -> None:
     model = scenario.model
     length, eps = float(model.projectile.length), float(model.smoothing)
     dt, end = ts[1] - ts[0], sharp["t_crush_end"]
-    # The crush end is where the smoothed model departs most from the sharp one (MODEL.md 6):
-    # its latch ends the load over eps T (T = L / v_i) after the sharp stop, and it rounds the
-    # end of the projectile over its last eps L, where a nearly consumed drone's force falls
-    # within a few samples. Measured: a 50 mm, 0.5 g, 20 N drone at 20 m/s has 8.3 N of its
-    # 24 N peak 0.1 us after the sharp stop; a 50 mm, 1 kg/m one at 20 m/s is off by 10 %,
-    # 6.8 %, 2.4 % of the peak at eps = 0.02, 0.005, 0.001 over its tail, 2.2e-4 elsewhere.
-    # Those samples are checked through the impulse; the curve everywhere else.
-    tail = (sharp["s"] >= length * (1 - 3 * eps)) & (ts <= end + dt)
-    tail |= np.abs(ts - end) <= eps * length / scenario.velocity + dt
-    assert error_within_one_sample(p.force[~tail], sharp["force"][~tail]) < 0.01
+    # The smoothed switches (MODEL.md 6) differ from the sharp ones within their bands: the
+    # crush end's latch ends the load over eps T (T = L / v_i) after the sharp stop and the
+    # end of the projectile is rounded over its last eps L (the largest smoothing error, where
+    # a nearly consumed drone's force falls within a few samples); an elastic-plastic body's
+    # contact switches on over eps L of travel. Measured: a 50 mm, 0.5 g, 20 N drone at 20 m/s
+    # has 8.3 N of its 24 N peak 0.1 us after the sharp stop; a 50 mm, 1 kg/m one at 20 m/s is
+    # off by 10 %, 6.8 %, 2.4 % of the peak at eps = 0.02, 0.005, 0.001 over its tail, 2.2e-4
+    # elsewhere; a 95 mm drone's body at 39 m/s is 1.3 % of the peak off 1 us before its sharp
+    # contact. Those samples are checked through the impulse; the curve everywhere else.
+    band = (sharp["s"] >= length * (1 - 3 * eps)) & (ts <= end + dt)
+    band |= np.abs(ts - end) <= eps * length / scenario.velocity + dt
+    for t0, v0 in zip(sharp["t0"], sharp["V"], strict=True):
+        if np.isfinite(t0) and v0 != 0:
+            band |= np.abs(ts - t0) <= eps * length / abs(v0) + dt
+    assert np.mean(band) < 0.2  # the bands are narrow: the comparison is not vacuous
+    assert error_within_one_sample(p.force[~band], sharp["force"][~band]) < 0.01
     # The sharp trapezoid misses up to half a sample of a jump; the library integrates its steps.
     impulse = np.trapezoid(sharp["force"], ts)
     assert float(p.impulse) == pytest.approx(impulse, rel=5e-3, abs=np.max(sharp["force"]) * dt)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="known defect (issue 15): with the crush end's smoothing band set aside, a 95 mm drone of "
-    "two segments with components (the third drawn) is still 1.26 % of its peak off the sharp model; "
-    "not yet explained"
-)
 @settings(
     max_examples=10,
     deadline=None,
