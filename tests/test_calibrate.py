@@ -270,3 +270,14 @@ def test_virtual_substitute_curves_reach_r2_097_jointly_with_geometric_stacking(
     R^2 >= 0.9 on one curve was never met: the strict xfail this replaces)."""
     result = dsm_jax.calibrate(ROOT / "calibration" / "substitute_ep_joint.toml")
     assert [c["r2"] >= 0.97 for c in result.curves] == [True, True, True]
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "calibration").glob("*.toml")), ids=lambda p: p.stem)
+def test_shipped_studies_load(path):
+    """Every study of calibration/ reads (curves, config, parameters) without a solve, and its
+    stored result is the one it writes."""
+    from dsm_jax._io.calibration_study import load_study
+
+    study = load_study(path)
+    assert study.curves and study.output is not None
+    assert (study.output / "report.json").is_file(), f"{path.name}: no stored result in {study.output}"
