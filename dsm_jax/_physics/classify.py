@@ -190,51 +190,69 @@ def classify(model, inputs: ClassificationInputs | None, velocity: float) -> Cla
     implied restitution lies outside `[0, 1]` (`unphysical_restitution`, their names) make
     the impact not valid, with the reason.
     """
+    return classify_velocities(model, inputs, [velocity])[0]
+
+
+def classify_velocities(model, inputs: ClassificationInputs | None, velocities) -> tuple[Classification, ...]:
+    """[`classify`][] at each of `velocities` [m/s]: what depends only on the model is
+    evaluated once, the rules on all velocities at once."""
     inputs = inputs or ClassificationInputs()
-    velocity = float(velocity)
+    velocities = np.atleast_1d(np.asarray(velocities, dtype=float))
     proj = model.projectile
     v_ls = float(proj.lower_limit_velocity)
-    rules = _rules(inputs, model.hard, velocity, float(proj.total_mass), v_ls)
-    kp = None if rules.koechlin_potapov is None else float(rules.koechlin_potapov)
-    perforates = None if rules.perforates is None else bool(rules.perforates)
-    v50 = None if rules.v50 is None else float(rules.v50)
-    impact = "soft" if rules.soft else "hard"
+    rules = _rules(inputs, model.hard, velocities, float(proj.total_mass), v_ls)
     basis = {0: "target type", 1: "partial criteria", 2: "criteria"}[rules.votes]
     used = "hard" if model.hard else "soft"
-    reasons = []
-    if rules.below_v_ls:
-        reasons.append(f"v_i = {velocity:.4g} m/s is below the lower limit velocity v_ls = {v_ls:.4g} m/s")
-    if rules.above_v50:
-        reasons.append(f"v_i = {velocity:.4g} m/s is above the ballistic limit v_50 = {v50:.4g} m/s")
-    if rules.hard_on_rigid:
-        reasons.append("the criteria classify the impact as hard, but the target is rigid (soft model)")
-    if rules.outside_range:
-        lo, hi = VELOCITY_RANGE
-        reasons.append(f"v_i = {velocity:.4g} m/s is outside the model's stated range {lo:g}-{hi:g} m/s")
+    v50 = None if rules.v50 is None else float(rules.v50)
     comp = proj.components
     bad_e = unphysical_restitution(comp) if comp.count else np.zeros(0, bool)
     bad_names = tuple(n for n, bad in zip(comp.names, bad_e, strict=True) if bad)
+    restitution_reason = []
     if bad_names:
         e = np.asarray(comp.restitution())
         shown = ", ".join(f"{n!r} e = {e[comp.names.index(n)]:.4g}" for n in bad_names)
-        reasons.append(
+        restitution_reason.append(
             f"unphysical restitution of the half-sine pulse ({shown}; e = 2 t_f sqrt(k_e/m)/pi - 1 "
             "must lie in [0, 1]): check contact_duration, stiffness and mass"
         )
-    return Classification(
-        velocity=velocity,
-        impact=impact,
-        basis=basis,
-        koechlin_potapov=kp,
-        perforates=perforates,
-        v_ls=v_ls,
-        v50=v50,
-        model=used,
-        valid=not reasons,
-        reasons=tuple(reasons),
-        in_velocity_range=not bool(rules.outside_range),
-        unphysical_restitution=bad_names,
-    )
+
+    def at(values, j):
+        return None if values is None else np.broadcast_to(values, velocities.shape)[j]
+
+    out = []
+    for j, velocity in enumerate(velocities.tolist()):
+        reasons = []
+        if at(rules.below_v_ls, j):
+            reasons.append(
+                f"v_i = {velocity:.4g} m/s is below the lower limit velocity v_ls = {v_ls:.4g} m/s"
+            )
+        if at(rules.above_v50, j):
+            reasons.append(f"v_i = {velocity:.4g} m/s is above the ballistic limit v_50 = {v50:.4g} m/s")
+        if at(rules.hard_on_rigid, j):
+            reasons.append("the criteria classify the impact as hard, but the target is rigid (soft model)")
+        outside = bool(at(rules.outside_range, j))
+        if outside:
+            lo, hi = VELOCITY_RANGE
+            reasons.append(f"v_i = {velocity:.4g} m/s is outside the model's stated range {lo:g}-{hi:g} m/s")
+        reasons += restitution_reason
+        kp, perforates = at(rules.koechlin_potapov, j), at(rules.perforates, j)
+        out.append(
+            Classification(
+                velocity=velocity,
+                impact="soft" if at(rules.soft, j) else "hard",
+                basis=basis,
+                koechlin_potapov=None if kp is None else float(kp),
+                perforates=None if perforates is None else bool(perforates),
+                v_ls=v_ls,
+                v50=v50,
+                model=used,
+                valid=not reasons,
+                reasons=tuple(reasons),
+                in_velocity_range=not outside,
+                unphysical_restitution=bad_names,
+            )
+        )
+    return tuple(out)
 
 
 def warn_if_invalid(classification: Classification, stacklevel: int = 3) -> None:

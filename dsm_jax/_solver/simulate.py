@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import _check
 from .._errors import ConfigError, DurationWarning, SolveError
-from .._physics.classify import ClassificationInputs, classify, warn_if_invalid
+from .._physics.classify import ClassificationInputs, classify_velocities, warn_if_invalid
 from .._physics.model import DroneStrikeModel
 from .batch import in_chunks
 from .compile import filter_jit
@@ -380,7 +380,7 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
     else:
         sol = run(model, jnp.asarray(v, dtype=dtype), jts)
     _raise_failures(sol, v, scenario.name)
-    classes = tuple(classify(model, scenario.classification, float(x)) for x in np.atleast_1d(v))
+    classes = classify_velocities(model, scenario.classification, v)
     if warn:
         for c in classes:
             warn_if_invalid(c)
