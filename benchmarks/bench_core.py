@@ -23,6 +23,7 @@ import numpy as np
 
 import dsm_jax
 from benchmarks.readme_section import write_section
+from benchmarks.timing import best_interleaved
 
 ROOT = Path(__file__).resolve().parents[1]
 from dsm_reference.sharp import sharp_simulate  # noqa: E402
@@ -41,17 +42,6 @@ def best_of(fn, repeats):
         jax.block_until_ready(fn())
         times.append(time.perf_counter() - t)
     return min(times)
-
-
-def best_interleaved(fns, repeats):
-    """Best time of each of several functions, run in turn, so that machine load hits all alike."""
-    times = {name: [] for name in fns}
-    for _ in range(repeats):
-        for name, fn in fns.items():
-            t = time.perf_counter()
-            jax.block_until_ready(fn())
-            times[name].append(time.perf_counter() - t)
-    return {name: min(ts) for name, ts in times.items()}
 
 
 def contact_law(quick: bool) -> str:

@@ -20,21 +20,11 @@ import numpy as np
 
 import dsm_jax
 from benchmarks.readme_section import write_section
+from benchmarks.timing import best_interleaved
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 TS = np.linspace(0.0, 1.5e-3, 2001)
-
-
-def interleaved(fns: dict, repeats: int) -> dict:
-    """Best time [s] of each function, run in turn so that machine load hits all alike."""
-    times = {name: [] for name in fns}
-    for _ in range(repeats):
-        for name, fn in fns.items():
-            t = time.perf_counter()
-            jax.block_until_ready(fn())
-            times[name].append(time.perf_counter() - t)
-    return {name: min(ts) for name, ts in times.items()}
 
 
 def main():
@@ -57,8 +47,8 @@ def main():
     np.testing.assert_allclose(
         calls["batch", "simulate"](), calls["batch", "force_solver"](), rtol=1e-9, atol=1e-6
     )
-    best = interleaved({k: v for k, v in calls.items() if k[0] == "one curve"}, 30)
-    best |= interleaved({k: v for k, v in calls.items() if k[0] == "batch"}, 5)
+    best = best_interleaved({k: v for k, v in calls.items() if k[0] == "one curve"}, 30)
+    best |= best_interleaved({k: v for k, v in calls.items() if k[0] == "batch"}, 5)
     rows = []
     for case, n in (("one curve", 1), ("batch", args.batch)):
         fs, sim = best[case, "force_solver"] / n, best[case, "simulate"] / n
