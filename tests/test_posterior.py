@@ -2,7 +2,6 @@
 half-sine pulse of one motor at the nose (MODEL.md 2.3): F = V sqrt(k_e m) sin(pi t / t_f)."""
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -196,12 +195,6 @@ def test_lognormal_prior_density_on_u():
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(
-    os.environ.get("DSM_JAX_POSTERIOR_COVERAGE") != "1",
-    reason="20 NUTS runs of 2 chains x 600 steps: the sampler is compiled once (about 2 min) and "
-    "reused for every curve, but sampling is slow (a warm 2 x 100-step run took 36 s on 2 shared "
-    "cores; over an hour in all, past CI's budget): run with DSM_JAX_POSTERIOR_COVERAGE=1",
-)
 def test_interval_coverage_over_repeated_noisy_curves(tmp_path):
     """90 % intervals of k_e and t_f cover the truth in at least 16 of 20 curves with known noise."""
     import jax.numpy as jnp

@@ -184,6 +184,10 @@ class Sampler:
         self.cid, self.first = _layout(problem)
         p, n_curves = len(problem.slots), problem.n_curves
         cid, first, ar1 = jnp.asarray(self.cid), jnp.asarray(self.first), self.ar1
+        # One compiled program for the normalised errors: numpyro initialises every run by
+        # evaluating the model and its gradient outside `jit`, which would otherwise trace
+        # the solver operation by operation (about 30 s a run).
+        errors = eqx.filter_jit(lambda prob, u: prob.residuals(u) * normalisers(prob, prob.data))
 
         def model(data):
             u = numpyro.sample("u", dist.ImproperUniform(dist.constraints.real, (), (p,)))
@@ -192,8 +196,7 @@ class Sampler:
             )
             z = numpyro.sample("z_rho", dist.ImproperUniform(dist.constraints.real, (), ())) if ar1 else 0.0
             rho = jnp.tanh(z)
-            prob = eqx.tree_at(lambda q: q.data, problem, data)
-            e = prob.residuals(u) * normalisers(prob, data)
+            e = errors(eqx.tree_at(lambda q: q.data, problem, data), u)
             # priors: the study's on x, Jeffreys (flat) on log sigma, uniform on rho in (-1, 1)
             log_prior = priors.log_density_u(u) + (jnp.log1p(-(rho**2)) if ar1 else 0.0)
             numpyro.factor("log_posterior", log_prior + _log_likelihood(e, log_sigma, rho, cid, first))
