@@ -1,17 +1,24 @@
 """Benchmark of a calibration posterior: 4 parameters on one curve, 4 chains x 1,000 draws.
 
-The problem: the elastic-plastic contact law of the single motor (`stiffness`, `yield_force`,
-`hardening`, `hardening_exponent`; calibration/models/motor_elastic_plastic.toml) on the
-virtual test `reference_curves/motor_rigid_v100.csv` (401 points), AR(1) noise, NUTS
-warm-started at the Adam + Levenberg-Marquardt optimum. Wall time of `dsm_jax.calibrate` in
-this process (compiles included), split into the optimiser and the posterior (compile +
-1,000 warmup + 1,000 draws per chain); the optimiser is the baseline of the ratio. Prints a
-Markdown table; `--write` puts it into benchmarks/README.md.
+Two problems, both with AR(1) noise and NUTS warm-started at the Adam + Levenberg-Marquardt
+optimum:
 
-    python -m benchmarks.bench_posterior [--write]
+- `half-sine` (the paper's model): `k_e`, `t_f`, `x_plas` and `burst_scale` of the
+  substitute structure (reference_curves/substitute.toml) on `ss_rigid_v100.csv`;
+- `contact-law`: the elastic-plastic law of the single motor (`stiffness`, `yield_force`,
+  `hardening`, `hardening_exponent`; calibration/models/motor_elastic_plastic.toml) on
+  `motor_rigid_v100.csv`.
+
+Wall time of `dsm_jax.calibrate` in this process (compiles included), split into the optimiser
+and the posterior (compile + warmup + draws per chain + summaries); the optimiser is the
+baseline of the ratio. Prints a Markdown table; `--write` puts it into benchmarks/README.md
+(one section per problem).
+
+    python -m benchmarks.bench_posterior [--problem half-sine|contact-law] [--write]
 """
 
 import argparse
+import datetime
 import os
 import platform
 import tempfile
@@ -22,12 +29,34 @@ from benchmarks.readme_section import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 
-STUDY = """
+CURVE = """
 [study]
-config = "{root}/calibration/models/motor_elastic_plastic.toml"
+config = "{root}/{config}"
 [[study.curve]]
-file = "{root}/reference_curves/motor_rigid_v100.csv"
+file = "{root}/reference_curves/{curve}"
 velocity = "100 m/s"
+"""
+PROBLEMS = {
+    "half-sine": dict(
+        config="reference_curves/substitute.toml",
+        curve="ss_rigid_v100.csv",
+        label="`k_e` and `t_f` of each motor (half-sine model) on `ss_rigid_v100.csv`",
+        parameters="""
+[parameters.k_e]
+initial = "9000 kN/m"
+bounds = ["2000 kN/m", "50000 kN/m"]
+per_component = true
+[parameters.t_f]
+initial = "0.13 ms"
+bounds = ["0.03 ms", "0.3 ms"]
+per_component = true
+""",
+    ),
+    "contact-law": dict(
+        config="calibration/models/motor_elastic_plastic.toml",
+        curve="motor_rigid_v100.csv",
+        label="the 4 parameters of the elastic-plastic law on `motor_rigid_v100.csv`",
+        parameters="""
 [parameters.stiffness]
 initial = "100000 kN/m"
 bounds = ["20000 kN/m", "2000000 kN/m"]
@@ -40,6 +69,10 @@ bounds = ["100 kN/m", "100000 kN/m"]
 [parameters.hardening_exponent]
 initial = 1.0
 bounds = [0.5, 2.5]
+""",
+    ),
+}
+FIT = """
 [fit]
 method = "nuts"
 starts = 4
@@ -55,6 +88,7 @@ predict_velocities = ["80 m/s", "150 m/s"]
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="write the table into benchmarks/README.md")
+    ap.add_argument("--problem", choices=sorted(PROBLEMS), default="half-sine")
     ap.add_argument("--chains", type=int, default=4)
     ap.add_argument("--draws", type=int, default=1000)
     ap.add_argument("--warmup", type=int, default=1000)
@@ -67,8 +101,9 @@ def main() -> None:
     t_import = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "study.toml"
-        path.write_text(STUDY.format(root=ROOT.as_posix(), chains=args.chains, draws=args.draws,
-                                     warmup=args.warmup))  # fmt: skip
+        problem = PROBLEMS[args.problem]
+        fit = FIT.format(chains=args.chains, draws=args.draws, warmup=args.warmup)
+        path.write_text(CURVE.format(root=ROOT.as_posix(), **problem) + problem["parameters"] + fit)
         t1 = time.perf_counter()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -81,8 +116,8 @@ def main() -> None:
     fit, sampling = result.timing["fit"], result.timing["posterior"]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = [
-        f"Machine: {platform.machine()}, {os.cpu_count()} cores, load average {load:.1f} at the end. "
-        f"4 parameters of the elastic-plastic law on `motor_rigid_v100.csv` (401 points), AR(1) noise, "
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores, {datetime.date.today()}, load average {load:.1f} at the end. "
+        f"{problem['label']}, AR(1) noise, "
         f"{args.chains} chains x {args.draws} draws after {args.warmup} warmup steps each.",
         "",
         "| step | wall | ratio to the optimiser |",
@@ -108,7 +143,9 @@ def main() -> None:
     print(table)
     if args.write:
         write_section(
-            "posterior", table, "Calibration posterior (`python -m benchmarks.bench_posterior --write`)"
+            f"posterior-{args.problem}",
+            table,
+            f"Calibration posterior, {args.problem} (`python -m benchmarks.bench_posterior --problem {args.problem} --write`)",
         )
     del caught
 
