@@ -445,6 +445,30 @@ def test_target_motion_obeys_newton(solve_jit, ts_sub, sub_plate):
     np.testing.assert_allclose(y[::40], y_duhamel, rtol=0, atol=2 * jump_error)
 
 
+def test_crush_stays_ended_when_the_target_swings_back(solve_jit):
+    """Hard impact on a light spring target: the rear part stops (relative velocity 0) while the
+    target still moves forward; the target then swings back into the stopped rear part. The
+    sharp model's crush end is final (MODEL.md 6: the end latches), so after its stop and the
+    latch's band the force is exactly 0 (compact-support smoothing) and the impulse is the
+    sharp one. (Before the latch's clock ran on by itself, the swing restarted the smoothed
+    crush at 1.6 % of P_c for 0.5 ms: 2.6 % too much impulse.)"""
+    length, mass, burst, v_i = 0.095, 0.07, 1500.0, 25.0
+    projectile = dsm_jax.make_projectile(length, [dsm_jax.Segment(0.0, length, mass, burst)], None, [])
+    target = dsm_jax.DeformableTarget(mass=0.5, stiffness=2e6, damping=0.0)
+    model = dsm_jax.DroneStrikeModel(projectile, target)
+    ts = np.linspace(0.0, 2.5e-3, 5001)
+    sol = _np(solve_jit(model, jnp.asarray(v_i), ts))
+    ref = sharp_simulate(case_from_model(model), v_i, ts, rtol=1e-10)
+    t_end = ref["t_crush_end"]
+    assert np.any(ref["w"][ts > t_end] < 0)  # the target does swing back
+    # The latch closes eps T (T = L / v_i) after its clock starts, which the velocity band of
+    # the stop delays by up to as much again (measured: 1.04 eps T after the sharp stop).
+    after = ts > t_end + 2 * float(model.smoothing) * length / v_i
+    assert np.all(sol["force"][after] == 0.0)
+    dt = ts[1] - ts[0]
+    assert np.trapezoid(sol["force"], ts) == pytest.approx(np.trapezoid(ref["force"], ts), abs=burst * dt)
+
+
 # --- x_plas and unreached components --------------------------------------------------------
 
 

@@ -168,8 +168,10 @@ class DroneStrikeModel(eqx.Module):
 
     # --- state layout -------------------------------------------------------------------
     # soft: [s, v, z, p, r, d, J, V_1..n]; hard: [s, u, y, w, z, p, r, d, J, tau_1..n, V_1..n].
-    # z is the time spent since the crush ended; it latches the end (no rebound). p, r, d
-    # hold one entry per elastic-plastic component (none without them). J is the impulse.
+    # z is the time spent since the crush ended; it latches the end (no rebound): its clock
+    # runs while the crush is off or already ending, so a target swinging back into a
+    # stopped rear part does not restart the crush. p, r, d hold one entry per
+    # elastic-plastic component (none without them). J is the impulse.
 
     @property
     def _n_motion(self) -> int:
@@ -392,17 +394,18 @@ class DroneStrikeModel(eqx.Module):
             decel = -burst * raw * alive / self._rigid_mass(s, hit)
         else:
             decel = jnp.zeros_like(s)
+        ending = 1.0 - raw * alive  # the latch's clock, once started, runs on: no re-crush
         hit_b = hit[jnp.asarray(self.projectile.components.elastic_plastic, dtype=int)]
         if self.hard:
             tgt = self.target
             load = aim + self._wall_load(self.pulses(tau, V), p, d) if self.target_load == "full" else aim
             dw = (f * load - tgt.damping * w - tgt.stiffness * y) / tgt.mass
             dv = decel - f * dw
-            motion = [v * alive, decel, w, dw, 1.0 - raw]
+            motion = [v * alive, decel, w, dw, ending]
             frame = f * dw
         else:
             dv = decel
-            motion = [v * alive, decel, 1.0 - raw]
+            motion = [v * alive, decel, ending]
             frame = 0.0
         bodies = []
         if self.n_bodies:
