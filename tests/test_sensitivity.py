@@ -40,7 +40,7 @@ import pytest
 import dsm_jax
 from dsm_jax import ConfigError
 from dsm_jax._analysis import inputs as _inputs
-from dsm_jax._analysis.sensitivity import ATOL, RTOL
+from dsm_jax._analysis.sensitivity import ATOL, RTOL, nominal_and_sweep
 from dsm_jax._cli.main import main
 from dsm_reference.sharp import sharp_simulate
 from tests.helpers import case_from_model
@@ -71,6 +71,8 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def local(scenario):
+    """The local sensitivity at the nominal case (a forward-mode program of its own, ~20 s to
+    compile: the tests that use it run in the slow step)."""
     return dsm_jax.local_sensitivity(scenario, INPUTS, threshold=THRESHOLD)
 
 
@@ -223,6 +225,7 @@ def test_time_above_threshold_elasticities_match_the_sharp_model(scenario, local
     assert np.sum(np.abs(fd) > 0.1) >= 4  # velocity, k_e, t_f, a motor's mass, gamma
 
 
+@pytest.mark.slow
 def test_peak_time_elasticities_match_the_sharp_model(scenario, local):
     _check_peak_time_against_sharp(scenario, local, INPUTS)
 
@@ -232,6 +235,7 @@ def test_plate_peak_time_elasticities_match_the_sharp_model(plate):
     _check_peak_time_against_sharp(*plate, PLATE_INPUTS)
 
 
+@pytest.mark.slow
 def test_elasticity_definition_and_notes(local):
     e, jac = local.elasticities, local.derivatives
     y, x = local.values, local.nominal
@@ -246,12 +250,14 @@ def test_elasticity_definition_and_notes(local):
     assert "t_peak_s" not in local.notes and "peak_force_N" not in local.notes
 
 
+@pytest.mark.slow
 def test_pulse_peak_elasticity_is_one_half_in_k_e(local):
     j = INPUTS.index("k_e")
     for name in ("peak_motor_1_N", "peak_motor_2_N"):
         assert local.elasticities[local.outputs.index(name), j] == pytest.approx(0.5, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_force_outputs_scale_with_sin_gamma(local):
     j = INPUTS.index("gamma")
     expected = GAMMA / math.tan(GAMMA)
@@ -268,6 +274,7 @@ def test_zero_input_has_no_elasticity():
     assert "x_plas = 0" in res.notes["peak_force_N / x_plas"]
 
 
+@pytest.mark.slow
 def test_velocity_sweep_equals_local_cases(scenario, local, tmp_path):
     velocities = [100.0, float(scenario.velocity)]
     ts = dsm_jax.time_grid(scenario)
@@ -280,6 +287,22 @@ def test_velocity_sweep_equals_local_cases(scenario, local, tmp_path):
     dsm_jax.plot_tornado(local, tmp_path / "t.png")
     dsm_jax.plot_velocity_sensitivity(sweep, tmp_path / "v.png")
     assert (tmp_path / "t.png").stat().st_size > 0 and (tmp_path / "v.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_nominal_case_as_a_row_of_the_sweep_equals_the_separate_studies(scenario, local):
+    """A study's nominal case and its sweep in one batch (one program, the grid of the slowest
+    velocity) give the derivatives of the separate calls on their own grids: the summary
+    outputs are read from the solution, not from the output samples."""
+    velocities = [90.0, 130.0]
+    both, sweep = nominal_and_sweep(
+        scenario, INPUTS, float(scenario.velocity), velocities, threshold=THRESHOLD
+    )
+    np.testing.assert_allclose(both.derivatives, local.derivatives, rtol=1e-6, equal_nan=True)
+    np.testing.assert_allclose(both.values, local.values, rtol=1e-9, equal_nan=True)
+    alone = dsm_jax.velocity_sensitivity(scenario, INPUTS, velocities, threshold=THRESHOLD)
+    np.testing.assert_allclose(sweep.derivatives, alone.derivatives, rtol=1e-6, equal_nan=True)
+    assert sweep.velocity.tolist() == velocities and both.velocity.shape == ()
 
 
 @pytest.mark.parametrize(

@@ -279,6 +279,31 @@ def velocity_sensitivity(
     return _result(velocities, inputs, outputs, x, y, jac, e)
 
 
+def nominal_and_sweep(
+    scenario: Scenario,
+    inputs,
+    velocity: float,
+    velocities,
+    *,
+    threshold: float | None = None,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+    chunk: int = 32,
+) -> tuple[LocalSensitivity, LocalSensitivity]:
+    """[`local_sensitivity`][] at `velocity` and [`velocity_sensitivity`][] along `velocities`
+    [m/s] as one batch: the nominal case is one more row of the sweep, so the two share one
+    compiled program and one grid ([`time_grid`][] at the smallest velocity).
+
+    **Returns:** `(local, sweep)`, as the two functions return them.
+    """
+    velocities = np.asarray(velocities, dtype=float).reshape(-1)
+    rows = np.concatenate([[float(velocity)], velocities])
+    inputs, outputs, x, y, jac, e = _run(scenario, inputs, rows, None, threshold, rtol, atol, chunk)
+    local = _result(np.asarray(rows[0]), inputs, outputs, x[0], y[0], jac[0], e[0])
+    sweep = _result(velocities, inputs, outputs, x[1:], y[1:], jac[1:], e[1:])
+    return local, sweep
+
+
 def _result(velocity, inputs, outputs, x, y, jac, e) -> LocalSensitivity:
     return LocalSensitivity(
         velocity=velocity,

@@ -248,7 +248,7 @@ def run_sensitivity_study(study: SensitivityStudy, output=None, *, force: bool =
     (before any solve).
     """
     from .._analysis.global_sensitivity import global_sensitivity
-    from .._analysis.sensitivity import local_sensitivity, velocity_sensitivity
+    from .._analysis.sensitivity import local_sensitivity, nominal_and_sweep
     from .._plot.sensitivity import plot_tornado, plot_velocity_sensitivity
     from .outputs import write_text
 
@@ -258,10 +258,14 @@ def run_sensitivity_study(study: SensitivityStudy, output=None, *, force: bool =
         raise ConfigError("sensitivity.output: missing; give it in [sensitivity] or pass --output FILE")
     paths = check_outputs(output, study, force, where, flag="force=True")
     sc = study.scenario
-    local = local_sensitivity(sc, study.inputs, study.velocity, threshold=study.threshold)
+    if study.velocities is None:
+        local = local_sensitivity(sc, study.inputs, study.velocity, threshold=study.threshold)
+    else:
+        local, sweep = nominal_and_sweep(
+            sc, study.inputs, study.velocity, study.velocities, threshold=study.threshold
+        )
     report = {"study": str(study.source) if study.source else None, "scenario": sc.name, **local.as_dict()}
     if study.velocities is not None:
-        sweep = velocity_sensitivity(sc, study.inputs, study.velocities, threshold=study.threshold)
         report["velocity_sweep"] = {
             k: v
             for k, v in sweep.as_dict().items()
