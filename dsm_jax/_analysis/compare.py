@@ -1,5 +1,7 @@
 """Model against a reference curve: the model on the curve's own grid, the same filter, metrics."""
 
+import functools
+
 import diffrax
 import jax.numpy as jnp
 import numpy as np
@@ -7,6 +9,7 @@ import numpy as np
 from .._curves.curve import ReferenceCurve
 from .._errors import ConfigError, SolveError
 from .._io.calibration_study import check_filter
+from .._solver.compile import filter_jit
 from .._solver.solve import solve
 
 
@@ -33,6 +36,12 @@ def model_force(model, velocity, t, shift=0.0):
     return jnp.where(ok, jnp.where(tq >= 0, sol.force, 0.0), jnp.nan)
 
 
+@functools.cache
+def _compiled_model_force():
+    """[`model_force`][] as one compiled program (run op by op, a solve takes tens of seconds)."""
+    return filter_jit(model_force)
+
+
 def compare(scenario, curve: ReferenceCurve, velocity=None, filter="none", data_filtered=False, shift=0.0):
     """Compare the scenario's prediction with `curve` on the curve's own time grid.
 
@@ -57,7 +66,9 @@ def compare(scenario, curve: ReferenceCurve, velocity=None, filter="none", data_
     data = curve
     if spec != "none" and not data_filtered:
         data = filter_curve(curve, spec)
-    force = model_force(scenario.model, float(velocity), jnp.asarray(data.t), shift)
+    dtype = scenario.model.projectile.length.dtype
+    t, v, shift = (jnp.asarray(x, dtype=dtype) for x in (data.t, float(velocity), shift))
+    force = _compiled_model_force()(scenario.model, v, t, shift)
     force = np.asarray(jax_filter(spec, data.dt)(force))
     if not np.all(np.isfinite(force)):
         raise SolveError(f"{scenario.name}: the solve failed at v_i = {velocity:.6g} m/s")

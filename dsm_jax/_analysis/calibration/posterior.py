@@ -396,13 +396,14 @@ def peak_predictions(model, slots, draws: dict, velocities, t_end: float, optimu
     x = draws["x"].reshape(-1, len(slots))
     pick = np.linspace(0, x.shape[0] - 1, min(n, x.shape[0])).astype(int)
     xs = jnp.asarray(np.vstack([np.asarray(optimum)[None, :], x[pick]]))
+    # One program for every velocity: the velocity and the grid are arguments, not constants.
+    peak = jax.jit(
+        jax.vmap(lambda xi, v, t: jnp.max(model_force(_apply(model, slots, xi), v, t, 0.0)), (0, None, None))
+    )
     out = []
     for v in velocities:
         t = jnp.linspace(0.0, t_end * max(1.0, 100.0 / v), 1201)
-        peak = jax.jit(
-            jax.vmap(lambda xi, v=v, t=t: jnp.max(model_force(_apply(model, slots, xi), v, t, 0.0)))
-        )
-        p = np.asarray(peak(xs))
+        p = np.asarray(peak(xs, jnp.asarray(float(v)), t))
         q = np.quantile(p[1:], [0.05, 0.5, 0.95])
         out.append({"velocity_m_s": float(v), "optimum_N": float(p[0]), "median_N": float(q[1]),
                     "interval_90_N": [float(q[0]), float(q[2])]})  # fmt: skip
