@@ -72,6 +72,7 @@ def test_single_motor_is_the_closed_form_pulse(solve_jit, smoothing):
     assert peak_error(contact.pulse(TS_MOTOR, 100.0, MOTOR_MASS, k, f_y, k_p, k), ref) < 1e-10
 
 
+@pytest.mark.slow
 def test_no_yield_is_the_elastic_half_sine(solve_jit):
     """F_y >= V sqrt(k_el m): the elastic half-sine of the paper with t_f = pi sqrt(m / k_el)."""
     k = LAW["stiffness"]

@@ -293,6 +293,7 @@ def test_hard_impact_with_huge_free_target_is_soft(solve_jit, ts_sub, sub_rigid)
     assert float(np.max(np.abs(np.asarray(b.target_displacement)))) < 1e-6 * SUB_LENGTH
 
 
+@pytest.mark.slow
 def test_inclination_scales_force_on_rigid_target(solve_jit, ts_sub, sub_rigid):
     """Rigid target: the crush stays axial, the normal force is f = sin(gamma) cos(xi) times it."""
     normal = np.asarray(solve_jit(sub_rigid, V_K6, ts_sub).force)

@@ -97,7 +97,9 @@ def test_own_velocity_reaches_every_motor_within_the_duration(run, name):
     assert pred.force[-1] == pytest.approx(0.0, abs=1e-6 * pred.peak_force)
 
 
-@pytest.mark.parametrize("name", RIGID)
+@pytest.mark.parametrize(
+    "name", [RIGID[0], *(pytest.param(n, marks=pytest.mark.slow) for n in RIGID[1:])]
+)  # each quadcopter compiles a program of its own (7 s): the slow step runs them
 def test_impulse_is_the_momentum_balance_on_a_rigid_target(run, name):
     """Rigid target, f = 1: all mass ends at rest, and each pulse adds its rebound e_i m_i V_i.
 

@@ -89,6 +89,7 @@ def test_sweep_equals_single_simulate(scenario, swept):
         assert swept["max_deflection_m"][i] == 0.0  # rigid target
 
 
+@pytest.mark.slow
 def test_rigid_target_force_scales_with_sin_gamma(swept):
     """On a rigid target gamma only scales the reported normal force (MODEL.md 2.4)."""
     ratio = swept["peak_force_N"][2] / swept["peak_force_N"][1]
