@@ -131,6 +131,7 @@ def test_warnings_silent_on_a_good_fit(tmp_path):
     assert any("model-form error" in n for n in result.notes)
 
 
+@pytest.mark.slow  # a calibration of its own (10 s)
 def test_warnings_fire_on_a_poor_fit(tmp_path):
     """Two equal pulses: one half-sine cannot follow them (R^2 about 0.5, the second peak missed)."""
     t = np.linspace(0, 0.4e-3, 401)
