@@ -185,22 +185,26 @@ def _local_max(g, ts, i):
     def one(t):
         return g(t[None])[0]
 
-    def slopes(t):
+    def at(t):
+        """`g`, `g'` and `g''` at `t` (nested `jvp`s: one trace for all three)."""
+
         def first(t):
-            return jax.jvp(one, (t,), (jnp.ones_like(t),))[1]
+            return jax.jvp(one, (t,), (jnp.ones_like(t),))
 
-        return jax.jvp(first, (t,), (jnp.ones_like(t),))
+        (value, g1), (_, g2) = jax.jvp(first, (t,), (jnp.ones_like(t),))
+        return value, g1, g2
 
-    t = grid[j]
-    for _ in range(_NEWTON):
-        g1, g2 = slopes(t)
-        t = jax.lax.stop_gradient(jnp.clip(t - g1 / jnp.where(g2 < 0, g2, -jnp.inf), a, b))
-    g1, g2 = slopes(t)
+    def newton(_, carry):  # a loop, not unrolled: its body is traced once
+        t, _, g1, g2 = carry
+        t = jnp.clip(t - g1 / jnp.where(g2 < 0, g2, -jnp.inf), a, b)
+        return (t, *at(t))
+
+    start = jax.lax.stop_gradient(grid[j])
+    t, g_t, g1, g2 = jax.lax.stop_gradient(jax.lax.fori_loop(0, _NEWTON, newton, (start, *at(start))))
     interior = (g2 < 0) & (t > a) & (t < b) & (jnp.abs(g1) * (b - a) <= 1e-6 * jnp.abs(values[j]) + 1e-300)
-    interior = jax.lax.stop_gradient(interior & (one(t) >= values[j]))
+    interior = jax.lax.stop_gradient(interior & (g_t >= values[j]))
     t_star = jax.lax.stop_gradient(jnp.where(interior, t, grid[j]))
-    value = one(t_star)
-    g1, g2 = slopes(t_star)
+    value, g1, g2 = at(t_star)
     curvature = jax.lax.stop_gradient(jnp.where(interior, g2, -1.0))
     time = jnp.where(interior, t_star - g1 / curvature, t_star)
     return value, time
