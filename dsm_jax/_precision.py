@@ -11,6 +11,8 @@ and `from dsm_jax._solver.solve import solve` alike. `import dsm_jax` alone does
   move it, `DSM_JAX_CACHE_DIR=off` to leave it off), every program cached however small or
   quick to compile. A cache folder the user already gave JAX (`JAX_COMPILATION_CACHE_DIR` or
   `jax.config`) is left as it is unless `DSM_JAX_CACHE_DIR` is set.
+- dsm-jax's traced programs, kept in the same folder so that a warm process does not trace
+  them again ([`programs_dir`][], dsm_jax/_solver/kept.py).
 """
 
 import os
@@ -58,6 +60,15 @@ def cache_dir() -> Path | None:
     if value.lower() in CACHE_OFF:
         return None
     return Path(value).expanduser()
+
+
+def programs_dir() -> Path | None:
+    """The folder of dsm-jax's kept traced programs (`programs` in [`cache_dir`][]), or None when off.
+
+    JAX's own cache files sit beside it (JAX reads only `*-cache` files of the folder).
+    """
+    folder = cache_dir()
+    return None if folder is None else folder / "programs"
 
 
 def enable_cache(path=None) -> Path | None:

@@ -164,7 +164,9 @@ def test_second_process_loads_the_solve_program_from_the_cache(tmp_path):
     assert first["requests"] >= 1 and first["requests"] == first["misses"] + first["hits"]
     second = run(SIMULATE, **env)
     assert second["declined"] == []
-    assert second["misses"] == 0 and second["hits"] == second["requests"] == first["requests"]
+    # (fewer requests: the kept solve program is not traced again, nor the eager operations
+    # its tracing ran; tests/test_kept.py)
+    assert second["misses"] == 0 and second["hits"] == second["requests"] <= first["requests"]
     assert second["peak"] == first["peak"]
 
 

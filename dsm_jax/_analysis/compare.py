@@ -39,7 +39,7 @@ def model_force(model, velocity, t, shift=0.0):
 @functools.cache
 def _compiled_model_force():
     """[`model_force`][] as one compiled program (run op by op, a solve takes tens of seconds)."""
-    return filter_jit(model_force)
+    return filter_jit(model_force, kept="compare/model_force")
 
 
 def compare(scenario, curve: ReferenceCurve, velocity=None, filter="none", data_filtered=False, shift=0.0):

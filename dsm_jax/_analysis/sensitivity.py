@@ -145,7 +145,7 @@ def _compiled(inputs: tuple, with_threshold: bool):
         return y, jac, result, finite
 
     batched = jax.vmap(one, in_axes=(None, 0, 0, None, None))
-    return filter_jit(batched)
+    return filter_jit(batched, kept=f"sensitivity/inputs={inputs}/threshold={with_threshold}")
 
 
 def _output_names(model, with_threshold: bool) -> tuple[str, ...]:

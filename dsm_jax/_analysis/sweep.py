@@ -96,7 +96,7 @@ def _program(inputs: tuple, uniform: bool, curves: bool):
     def batch(model, xs, ts, threshold):
         return jax.vmap(lambda x: _one_case(model, inputs, x, ts, threshold, uniform, curves))(xs)
 
-    return filter_jit(batch)
+    return filter_jit(batch, kept=f"sweep/inputs={inputs}/uniform={uniform}/curves={curves}")
 
 
 def _sharding(devices, chunk: int):

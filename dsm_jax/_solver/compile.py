@@ -17,6 +17,8 @@ import functools
 import equinox as eqx
 import jax
 
+from .kept import keep
+
 _CANDIDATES = {"xla_cpu_experimental_ynn_fusion_type": ""}
 
 
@@ -38,6 +40,10 @@ def jit(fn, **kwargs):
     return jax.jit(fn, compiler_options=compiler_options(), **kwargs)
 
 
-def filter_jit(fn):
-    """`equinox.filter_jit` with [`compiler_options`][]."""
-    return eqx.filter_jit(fn, compiler_options=compiler_options())
+def filter_jit(fn, *, kept: str | None = None):
+    """`equinox.filter_jit` with [`compiler_options`][].
+
+    `kept`: the name under which the traced program is kept between processes
+    ([`keep`][dsm_jax._solver.kept.keep]); it must say everything `fn` closes over.
+    """
+    return eqx.filter_jit(fn if kept is None else keep(fn, kept), compiler_options=compiler_options())

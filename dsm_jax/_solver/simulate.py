@@ -269,9 +269,10 @@ def _contact_note(reached: bool, crush_end: float, t_end: float) -> str:
 @functools.cache
 def _compiled(batched: bool, uniform: bool):
     one = functools.partial(solve, uniform=uniform)
+    name = f"simulate/batched={batched}/uniform={uniform}"
     if batched:
-        return filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)))
-    return filter_jit(one)
+        return filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)), kept=name)
+    return filter_jit(one, kept=name)
 
 
 def _check_times(ts) -> np.ndarray:

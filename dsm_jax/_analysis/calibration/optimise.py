@@ -20,6 +20,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ..._solver.compile import filter_jit
+
 #: Levenberg-Marquardt damping: initial value, factor on a rejected / accepted step, ceiling.
 DAMPING = (1e-3, 4.0, 1.0 / 3.0, 1e10)
 #: Initial damping from a cold start (`method = "levenberg-marquardt"`): short first steps.
@@ -35,8 +37,7 @@ def forward_mode(problem):
     return eqx.tree_at(lambda p: p.models, problem, models)
 
 
-@eqx.filter_jit
-def evaluate(problem, u):
+def _evaluate(problem, u):
     """Residuals `(S, n)`, Jacobian `dr/du` `(S, n, p)`, loss `(S,)` and its gradient `(S, p)`."""
     forward = forward_mode(problem)
 
@@ -50,6 +51,10 @@ def evaluate(problem, u):
 
     r, jac = jax.vmap(one)(u)
     return r, jac, jnp.sum(r**2, axis=1), 2.0 * jnp.einsum("sn,snp->sp", r, jac)
+
+
+#: [`_evaluate`][] as one compiled program, kept between processes.
+evaluate = filter_jit(_evaluate, kept="calibration/evaluate")
 
 
 def adam(problem, u0, learning_rate: float, tolerance: float, max_steps: int, patience: int):
