@@ -22,6 +22,7 @@ import math
 import os
 import warnings
 
+import jax
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
@@ -177,6 +178,11 @@ def test_random_drones(drone):
 @given(drones())
 def test_random_drones_many(drone):
     check_drone(*drone)
+    # Most drones are a structure of their own: release their compiled programs (the
+    # persistent cache still serves a repeat). Kept in memory, hundreds of them exhaust the
+    # kernel's memory-map limit (vm.max_map_count 65,530): LLVM "Cannot allocate memory" after
+    # about 300 drones in one process.
+    jax.clear_caches()
 
 
 def check_against_sharp(scenario) -> None:
