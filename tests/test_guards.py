@@ -11,6 +11,7 @@
 
 import math
 import textwrap
+import warnings
 
 import numpy as np
 import pytest
@@ -174,6 +175,18 @@ def test_unreached_component_explained(k6, capsys):
     assert short["note"].startswith("not reached within the simulated time (1.5 ms)")
     assert main(["predict", "--preset", K6, "--velocity", "20"]) == 0
     assert "not reached within the simulated time" in capsys.readouterr().out
+
+
+def test_simulate_warns_when_the_impact_outlasts_the_grid():
+    """A grid that ends while the motors are still loading warns, naming the velocities;
+    the preset's own grid, on which the impact is over, does not."""
+    k6, v = dsm_jax.preset(K6), np.array([95.0, 105.0])
+    ts = dsm_jax.time_grid(k6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", dsm_jax.DurationWarning)
+        dsm_jax.simulate(k6, velocity=v, ts=ts)
+    with pytest.warns(dsm_jax.DurationWarning, match=r"at v_i = 95, 105 m/s the impact is still going on"):
+        dsm_jax.simulate(k6, velocity=v, ts=ts * (0.2e-3 / ts[-1]))  # the same program
 
 
 # --- failures kept and reported ---------------------------------------------------------------

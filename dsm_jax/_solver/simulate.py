@@ -266,9 +266,15 @@ def _contact_note(reached: bool, crush_end: float, t_end: float) -> str:
     return f"not reached within the simulated time ({t_end * 1e3:.4g} ms): lengthen impact.duration"
 
 
+def _solve_and_check(model, velocity, ts, uniform: bool):
+    """The solution and whether the impact is still going on at `ts[-1]` (one program)."""
+    sol = solve(model, velocity, ts, uniform=uniform)
+    return sol, still_running(model, sol)
+
+
 @functools.cache
 def _compiled(batched: bool, uniform: bool):
-    one = functools.partial(solve, uniform=uniform)
+    one = functools.partial(_solve_and_check, uniform=uniform)
     name = f"simulate/batched={batched}/uniform={uniform}"
     if batched:
         return filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)), kept=name)
@@ -331,9 +337,8 @@ def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str) -> N
     )
 
 
-def _warn_truncated(model, sol: ImpactSolution, velocities, ts) -> None:
-    check = jax.vmap(still_running, in_axes=(None, 0)) if np.ndim(velocities) == 1 else still_running
-    running = np.atleast_1d(np.asarray(check(model, sol)))
+def _warn_truncated(running, velocities, ts) -> None:
+    running = np.atleast_1d(np.asarray(running))
     if np.any(running):
         v = np.atleast_1d(velocities)[running]
         warnings.warn(
@@ -377,15 +382,15 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
     run = _compiled(v.ndim == 1, is_uniform(ts))
     jts = jnp.asarray(ts, dtype=dtype)
     if v.ndim == 1:
-        sol = in_chunks(lambda x: run(model, x, jts), jnp.asarray(v, dtype=dtype), CHUNK)
+        sol, running = in_chunks(lambda x: run(model, x, jts), jnp.asarray(v, dtype=dtype), CHUNK)
     else:
-        sol = run(model, jnp.asarray(v, dtype=dtype), jts)
+        sol, running = run(model, jnp.asarray(v, dtype=dtype), jts)
     _raise_failures(sol, v, scenario.name)
     classes = classify_velocities(model, scenario.classification, v)
     if warn:
         for c in classes:
             warn_if_invalid(c)
-        _warn_truncated(model, sol, v, ts)
+        _warn_truncated(running, v, ts)
     return Prediction(
         velocity=v,
         ts=np.asarray(ts),
