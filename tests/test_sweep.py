@@ -103,6 +103,7 @@ def test_chunk_size_does_not_change_results(scenario, swept, monkeypatch):
     traces = []
     one_case = dsm_jax._analysis.sweep._one_case
     monkeypatch.setattr(dsm_jax._analysis.sweep, "_one_case", lambda *a: traces.append(1) or one_case(*a))
+    monkeypatch.setenv("DSM_JAX_CACHE_DIR", "off")  # count the traces: no program kept from an earlier test
     chunked = dsm_jax.evaluate_cases(scenario, NAMES, VALUES, ts=TS, threshold=40e3, chunk=2)
     dsm_jax.evaluate_cases(scenario, NAMES, VALUES[::-1] * [1.01, 1, 1], ts=TS, threshold=40e3, chunk=2)
     assert len(traces) == 1  # one program for 2 x 3 chunks of new values (the last one padded)
