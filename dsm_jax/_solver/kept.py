@@ -32,9 +32,12 @@ import numpy as np
 
 from .._precision import programs_dir
 
-#: How many environments (dsm-jax source and library versions) keep their programs: older
-#: ones are removed when a new one writes its first program.
+#: How many environments (dsm-jax source and library versions) keep their programs: those
+#: written longest ago are removed when a new one writes its first program.
 ENVIRONMENTS = 3
+#: Why a traced program cannot be written: flatbuffers missing (ImportError), an output
+#: that pickle cannot write.
+_NOT_SERIALISABLE = (ImportError, TypeError, AttributeError, pickle.PicklingError)
 #: The libraries whose versions are part of a kept program's key.
 _LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "lineax", "numpy", "flatbuffers")
 
@@ -80,7 +83,7 @@ def _path(folder: Path, name: str, treedef, static, avals) -> Path | None:
 
 
 def _prune(folder: Path) -> None:
-    """Remove the programs of all but the [`ENVIRONMENTS`][] most recently used environments."""
+    """Remove the programs of all but the [`ENVIRONMENTS`][] most recently written environments."""
     try:
         others = sorted((p for p in folder.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime)
         for old in others[:-ENVIRONMENTS]:
@@ -112,19 +115,19 @@ def _export(fn, treedef, static, avals, path: Path):
     exported = jax.export.export(jax.jit(flat))(*shapes)
     try:
         blob = pickle.dumps((bytes(exported.serialize()), *outputs["parts"]))
-    except (
-        ImportError,
-        TypeError,
-        AttributeError,
-        pickle.PicklingError,
-    ):  # no flatbuffers; an unpicklable output
+    except _NOT_SERIALISABLE:
         return None
     try:
         if not path.parent.exists():
             path.parent.mkdir(mode=0o700, parents=True)
             _prune(path.parent.parent)
         with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".partial", delete=False) as tmp:
-            tmp.write(blob)
+            try:
+                tmp.write(blob)
+            except OSError:
+                tmp.close()
+                os.unlink(tmp.name)
+                raise
         os.replace(tmp.name, path)  # whole or not at all: a reader never sees half a file
     except OSError:
         pass  # a read-only or full cache folder: the program is still used in this process
