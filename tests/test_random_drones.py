@@ -35,7 +35,8 @@ from tests.helpers import case_from_model, error_within_one_sample
 FAST = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 #: The slow run's drones: 10 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
 #: `DSM_JAX_DRONES=1000 python -m pytest -m slow tests/test_random_drones.py` is the issue's
-#: full check (hours on this machine).
+#: full check: 6.5-11 min per 100 drones on this 2-core machine (2026-12-24, two processes at
+#: a time), so 1-2 hours; it stops at the first failure.
 SLOW = settings(
     max_examples=int(os.environ.get("DSM_JAX_DRONES", "10")),
     deadline=None,
