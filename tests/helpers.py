@@ -81,6 +81,12 @@ def with_options(model, **static):
     return dataclasses.replace(model, **static)
 
 
+def starved(model):
+    """`model` with too few steps for the substitute, even on the retry with `RETRY_STEPS` times
+    as many: 16 (128) steps where its tolerances tightened to rtol = 1e-12 need ~1,000."""
+    return dataclasses.replace(model, max_steps=16, rtol=1e-12, atol=1e-14)
+
+
 def set_leaf(model, where, value):
     """`eqx.tree_at` that keeps the leaf's dtype, shape and weak type (so nothing recompiles)."""
     old = where(model)

@@ -1,6 +1,8 @@
 """The elastic-plastic contact law and geometric stacking (MODEL.md 9) against closed forms,
 the independent sharp reference (dsm_reference.sharp), conservation and finite differences."""
 
+import warnings
+
 import diffrax
 import equinox as eqx
 import jax
@@ -226,6 +228,33 @@ def test_stacked_pair_conserves_momentum():
             frame = float(model.target.normal_factor() * rates[3])
         momentum = MOTOR_MASS * (rates[k + b] + frame) + MOTOR_MASS * (rates[k + b + 1] + frame)
         assert float(momentum) == pytest.approx(-float(forces[0]), rel=1e-10)
+
+
+def test_a_body_touching_the_other_from_the_start_has_no_restitution():
+    """Motor 2 starts where motor 1 ends: the two ride together and motor 2 never strikes
+    motor 1, so its restitution (separation over approach velocity) is undefined: NaN with a
+    note, and neither the NaN nor the pair counts as an impact still going on."""
+    proj = dsm_jax.make_projectile(
+        SUB_LENGTH,
+        segments=[dsm_jax.Segment(0.0, SUB_LENGTH, SUB_SHELL_MASS, SUB_BURST_LOAD)],
+        components=[
+            ep_motor("motor 1", MOTOR_1),
+            ep_motor("motor 2", (MOTOR_1[1], 0.069), stacks_on="motor 1"),
+        ],
+    )
+    model = dsm_jax.DroneStrikeModel(proj, dsm_jax.RigidTarget(), stacking="geometric")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", dsm_jax.DurationWarning)
+        p = dsm_jax.simulate(dsm_jax.Scenario(model=model, velocity=100.0), ts=np.linspace(0.0, 3e-3, 3001))
+    e, touching = p.restitution, p.diagnostics()[0]["components"]
+    assert np.isfinite(e[0]) and 0.0 < e[0] < 1.0 and np.isnan(e[1])
+    assert not np.any(p.in_contact)
+    assert touching[0]["note"] == "" and "without approach" in touching[1]["note"]
+    # the same pair with a gap: motor 2 strikes motor 1 and rebounds from it
+    gap = proj.components.start.at[1].add(5e-3)
+    spaced = eqx.tree_at(lambda m: m.projectile.components.start, model, gap)
+    q = dsm_jax.simulate(dsm_jax.Scenario(model=spaced, velocity=100.0), ts=np.linspace(0.0, 3e-3, 3001))
+    assert np.all(np.isfinite(q.restitution)) and np.all((q.restitution > 0) & (q.restitution < 1))
 
 
 # --- gradients against central differences -----------------------------------------------------

@@ -259,12 +259,13 @@ def test_sweep_cli_writes_every_case_and_exits_3_on_failures(tmp_path, capsys):
     study = write_plate_study(tmp_path)
     assert main(["sweep", str(study)]) == 3
     err = capsys.readouterr().err
-    # the 1e10 N/m plate (period 28 us with 0.197 kg, 2 us with 1 g) needs more than 1024 steps
-    assert "the solve failed for 2 of 4 cases" in err and "maximum number of solver steps" in err
-    assert "case 2 (plate: k_t_N_m = 1e+10, m_t_kg = 0.197, velocity_m_s = 100)" in err
+    # The 1e10 N/m plate needs more than 1,024 steps: with 0.197 kg (period 28 us) the retry
+    # with 8,192 solves it; with 1 g (2 us) that is too few too.
+    assert "the solve failed for 1 of 4 cases" in err and "maximum number of solver steps" in err
+    assert "case 3 (plate: k_t_N_m = 1e+10, m_t_kg = 0.001, velocity_m_s = 100)" in err
     t = read_table(tmp_path / "out.csv")
-    assert list(t["status"]) == ["ok", "ok", "failed", "failed"]
-    assert np.all(np.isfinite(t["peak_force_N"][:2])) and np.all(np.isnan(t["peak_force_N"][2:]))
+    assert list(t["status"]) == ["ok", "ok", "ok", "failed"]
+    assert np.all(np.isfinite(t["peak_force_N"][:3])) and np.isnan(t["peak_force_N"][3])
     assert "maximum number of solver steps" in t["error"][3] and t["error"][0] == ""
 
 

@@ -6,7 +6,6 @@ so the tables must agree bit for bit. Workers are killed for real (`os._exit` in
 its first attempt) and Ray's retry must fill their cases in.
 """
 
-import dataclasses
 import os
 import warnings
 from pathlib import Path
@@ -21,6 +20,7 @@ ray = pytest.importorskip(
 import dsm_jax  # noqa: E402
 from dsm_jax._analysis import distributed  # noqa: E402
 from dsm_jax._cli.main import main  # noqa: E402
+from tests.helpers import starved  # noqa: E402
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 VALUES = np.linspace(85.0, 150.0, 10)[:, None]  # 10 cases, chunk 4: three tasks, the last padded
@@ -168,21 +168,21 @@ def test_npz_with_curves_and_global_sensitivity_on_ray(cluster, scenario, tmp_pa
 
 @pytest.mark.slow
 def test_failed_solves_report_their_cases(cluster, scenario):
-    starved = scenario.replace(model=dataclasses.replace(scenario.model, max_steps=16))
+    short = scenario.replace(model=starved(scenario.model))
     with pytest.raises(
         dsm_jax.SolveError, match=r"(?s)10 of 10 cases have no result.*maximum number of solver steps"
     ):
-        distributed.evaluate_cases_ray(starved, ["velocity"], VALUES, chunk=4)
+        distributed.evaluate_cases_ray(short, ["velocity"], VALUES, chunk=4)
 
 
 @pytest.mark.slow
 def test_kept_failures_are_the_local_failed_rows(cluster, scenario):
     """With failures = "keep" the Ray table is the local one, failed rows included."""
-    starved = scenario.replace(model=dataclasses.replace(scenario.model, max_steps=16))
+    short = scenario.replace(model=starved(scenario.model))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        kept = dsm_jax.evaluate_cases(starved, ["velocity"], VALUES, chunk=4, failures="keep")
-        out = distributed.evaluate_cases_ray(starved, ["velocity"], VALUES, chunk=4, failures="keep")
+        kept = dsm_jax.evaluate_cases(short, ["velocity"], VALUES, chunk=4, failures="keep")
+        out = distributed.evaluate_cases_ray(short, ["velocity"], VALUES, chunk=4, failures="keep")
     assert set(out["status"]) == {"failed"}
     assert all("maximum number of solver steps" in e for e in out["error"])
     for key in kept:

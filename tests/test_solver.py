@@ -7,6 +7,7 @@ import pytest
 
 import dsm_jax
 from dsm_jax._solver.batch import in_chunks
+from tests.helpers import starved
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 
@@ -62,14 +63,43 @@ def test_in_chunks_pads_and_trims():
 
 @pytest.mark.slow
 def test_step_limit_raises_a_solve_error_naming_the_cases(scenario):
-    """A solve that runs out of steps says so and names the velocities, never returns NaNs."""
-    import dataclasses
-
-    short = scenario.replace(model=dataclasses.replace(scenario.model, max_steps=16))
+    """A solve that runs out of steps, on the retry too, says so and names the velocities and
+    the limits tried, never returns NaNs."""
+    short = scenario.replace(model=starved(scenario.model))
     with pytest.raises(dsm_jax.SolveError, match=r"v_i = 107\.4 m/s: .*maximum number of solver steps"):
         dsm_jax.simulate(short, warn=False)
-    with pytest.raises(dsm_jax.SolveError, match=r"v_i = 90, 107\.4 m/s: .*max_steps"):
+    with pytest.raises(dsm_jax.SolveError, match=r"v_i = 90, 107\.4 m/s: .*tried 16 and 128"):
         dsm_jax.simulate(short, velocity=np.array([90.0, 107.4]), warn=False)
+
+
+@pytest.mark.slow
+def test_a_solve_out_of_steps_is_solved_again_with_more(scenario):
+    """16 steps are too few for the example (~65 needed): the retry with 8x as many gives the
+    solution of a model given 128 steps to start with, alone and in a batch."""
+    import dataclasses
+
+    v = np.array([90.0, 107.4])
+    few = scenario.replace(model=dataclasses.replace(scenario.model, max_steps=16))
+    enough = scenario.replace(model=dataclasses.replace(scenario.model, max_steps=128))
+    for velocity in (v, v[1]):
+        got, want = dsm_jax.simulate(few, velocity=velocity), dsm_jax.simulate(enough, velocity=velocity)
+        np.testing.assert_array_equal(got.force, want.force)
+        np.testing.assert_array_equal(got.peak_force, want.peak_force)
+    got = dsm_jax.evaluate_cases(few, ["velocity"], v[:, None])
+    want = dsm_jax.evaluate_cases(enough, ["velocity"], v[:, None])
+    for key in ("peak_force_N", "impulse_Ns", "status"):
+        np.testing.assert_array_equal(got[key], want[key])
+
+
+def test_replace_rows_puts_the_new_cases_in_order():
+    from dsm_jax._solver.batch import replace_rows
+
+    tree = {"a": np.arange(5.0), "b": np.zeros((5, 2))}
+    new = {"a": np.array([10.0, 30.0]), "b": np.ones((2, 2))}
+    out = replace_rows(tree, np.array([False, True, False, True, False]), new)
+    np.testing.assert_array_equal(out["a"], [0.0, 10.0, 2.0, 30.0, 4.0])
+    np.testing.assert_array_equal(out["b"][:, 0], [0.0, 1.0, 0.0, 1.0, 0.0])
+    assert tree["a"][1] == 1.0  # the input is not changed
 
 
 def test_compiler_options_fall_back_when_unknown():

@@ -25,7 +25,7 @@ import dsm_jax
 from dsm_jax._cli.main import main
 from dsm_jax._io.sweep_study import read_table, shard_cases, sweep_from_dict
 from dsm_jax._solver.summary import time_above
-from tests.helpers import K6_VELOCITY, with_options
+from tests.helpers import K6_VELOCITY, starved, with_options
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "substitute_k6.toml"
 TIGHT = dict(rtol=1e-10, atol=1e-12, max_steps=8192)
@@ -147,7 +147,7 @@ def test_truncated_cases_warn(scenario):
 
 @pytest.mark.slow
 def test_failed_solve_names_the_cases(scenario):
-    short = scenario.replace(model=with_options(scenario.model, max_steps=16))
+    short = scenario.replace(model=starved(scenario.model))
     with pytest.raises(
         dsm_jax.SolveError,
         match=r"case 1 \(velocity = 107\.4 m/s, k_e\[motor 2\] = 1\.27012e\+07 N/m, gamma = 90 deg\)",

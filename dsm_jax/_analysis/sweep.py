@@ -3,7 +3,8 @@
 [`evaluate_cases`][] checks every value first, picks one time grid for the whole study,
 then solves the cases `vmap`ped in chunks of a fixed size (the last one padded), so that one
 program serves any number of cases and memory stays bounded by the chunk. With several
-local devices each chunk is sharded over them along the case axis (`jax.sharding`).
+local devices each chunk is sharded over them along the case axis (`jax.sharding`). The
+cases whose solve ran out of steps are solved again with [`RETRY_STEPS`][] times the limit.
 """
 
 import functools
@@ -18,7 +19,7 @@ from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywi
 
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
 from .._physics.classify import VELOCITY_RANGE, ClassificationInputs, _rules, model_figures
-from .._solver.batch import in_chunks
+from .._solver.batch import in_chunks, replace_rows
 from .._solver.compile import filter_jit
 from .._solver.simulate import (
     Scenario,
@@ -26,8 +27,11 @@ from .._solver.simulate import (
     check_memory,
     estimate_duration,
     failure_reasons,
+    out_of_steps,
     spaced_grid,
+    step_advice,
     time_grid,
+    with_more_steps,
 )
 from .._solver.solve import is_uniform, solve, still_running
 from .._solver.summary import summarize
@@ -258,8 +262,9 @@ def evaluate_cases(
     program = _program(inputs, is_uniform(ts), bool(curves))
     ts_j = jnp.asarray(ts, dtype=dtype)
     threshold_j = None if threshold is None else jnp.asarray(threshold, dtype=dtype)
-    with tqdm(total=n, disable=not progress, unit="case", desc="sweep", smoothing=0.1) as bar:
-        result = in_chunks(
+
+    def run(model, xs, chunk, bar):
+        return in_chunks(
             lambda block: program(model, block, ts_j, threshold_j),
             xs,
             chunk,
@@ -269,6 +274,20 @@ def evaluate_cases(
             on_chunk=bar.update,
         )
 
+    with tqdm(total=n, disable=not progress, unit="case", desc="sweep", smoothing=0.1) as bar:
+        result = run(model, xs, chunk, bar)
+    retry = out_of_steps(result["_result"])
+    if np.any(retry):
+        more = with_more_steps(model)
+        m = int(retry.sum())
+        small = min(chunk, n_dev * math.ceil(2 ** math.ceil(math.log2(m)) / n_dev))
+        kept = 1 if curves else 0
+        check_memory(
+            more, m, ts.size, chunk=small, kept=kept, max_memory=max_memory, where=f"{where}the retry: "
+        )
+        with tqdm(total=m, disable=not progress, unit="case", desc="sweep (more steps)") as bar:
+            result = replace_rows(result, retry, run(more, xs[retry], small, bar))
+
     outcome = result.pop("_result")
     finite = np.asarray(result.pop("_finite"))
     failed = ~np.asarray(diffrax.is_successful(outcome)) | ~finite
@@ -277,8 +296,8 @@ def evaluate_cases(
         reasons = failure_reasons(outcome, failed)
         raise SolveError(
             f"{where}the solve failed for {int(failed.sum())} of {n} cases: "
-            f"{describe_cases(inputs, values, failed, index)}: {'; '.join(reasons) or 'non-finite force'}. Raise "
-            "model.max_steps or loosen model.rtol if the step limit was hit; else check the inputs."
+            f"{describe_cases(inputs, values, failed, index)}: {'; '.join(reasons) or 'non-finite force'}. "
+            f"{step_advice(model)}; else check the inputs."
         )
     error = np.full(n, "", dtype=object)
     for i in np.flatnonzero(failed):

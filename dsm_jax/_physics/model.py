@@ -61,7 +61,9 @@ class DroneStrikeModel(eqx.Module):
       (`dv/dt = 0`, `V_i = v_i`; soft impact only).
     - `target_load`: `"full"` drives the target with the whole contact force (Newton's
       third law, the default) or `"aim_only"` with the AIM terms only (printed Eq. 7).
-    - `rtol`, `atol`, `max_steps`: Dopri5 / PID controller settings (scaled variables).
+    - `rtol`, `atol`, `max_steps`: Dopri5 / PID controller settings (scaled variables);
+      `simulate` and `evaluate_cases` solve a case that runs out of `max_steps` again with
+      `RETRY_STEPS` (8) times as many.
     - `pcoeff`, `icoeff`: the PID controller's proportional and integral gains; the
       default (0, 1) is the plain integral controller, which takes the fewest steps
       through the smoothed switches of the presets.

@@ -56,3 +56,16 @@ def in_chunks(fn, xs, chunk: int, *, ragged: bool = True, sharding=None, host: b
     if len(parts) == 1 and not pad and not host:  # (host: writable copies, as np.concatenate gives)
         return parts[0]
     return jax.tree.map(lambda *ps: concatenate(ps)[:n], *parts)
+
+
+def replace_rows(tree, rows, new):
+    """`tree` (arrays sharing a leading case axis) with the cases where the mask `rows` holds
+    replaced by those of `new`, in order (NumPy arrays)."""
+    index = np.flatnonzero(rows)
+
+    def put(a, b):
+        out = np.array(a)
+        out[index] = np.asarray(b)
+        return out
+
+    return jax.tree.map(put, tree, new)

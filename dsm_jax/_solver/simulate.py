@@ -17,7 +17,7 @@ from .. import _check
 from .._errors import ConfigError, DurationWarning, SolveError
 from .._physics.classify import ClassificationInputs, classify_velocities, warn_if_invalid
 from .._physics.model import DroneStrikeModel
-from .batch import in_chunks
+from .batch import in_chunks, replace_rows
 from .compile import filter_jit
 from .solve import ImpactSolution, is_uniform, solve, still_running
 from .summary import OUTPUT_FIELDS
@@ -30,6 +30,12 @@ KEPT_ARRAYS = 4
 #: interpolation of the steps onto the grid and its temporaries (the issue-15 measurement,
 #: 20.9 GB for one case of 10^8 samples, is about 26 words per sample).
 WORK_WORDS = 26
+#: Factor on `model.max_steps` of the second try of the cases whose solve ran out of steps.
+#: The steps a solve needs follow from the problem: a stacked pair of elastic-plastic bodies
+#: ringing through a long plastic crush needs ~40 steps per period of the pair for as long as
+#: the crush lasts (issue 15: 581-797 accepted steps where 1,024 with the rejected ones ran
+#: out); the second try costs only the cases that need it.
+RETRY_STEPS = 8
 #: Environment variable giving the memory limit [bytes] of the guard (suffixes k, M, G, T).
 MEMORY_ENV = "DSM_JAX_MAX_MEMORY"
 _BYTES = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:e[+-]?[0-9]+)?)\s*([kmgt]?)i?b?\s*$", re.IGNORECASE)
@@ -213,7 +219,8 @@ class Prediction:
 
         Besides the outputs: `impact`, `valid`, `in_velocity_range` (20-150 m/s) and the
         `reasons` of an invalid impact; per component `restitution_physical` (a half-sine
-        `e` in `[0, 1]`) and a `note` saying why `t0_s` is NaN (the component not reached).
+        `e` in `[0, 1]`) and a `note` saying why `t0_s` (the component not reached) or the
+        `restitution` (still in contact, or no approach) is NaN.
         """
         sol = jax.tree.map(np.asarray, self.solution)
         batched = self.velocity.ndim == 1
@@ -240,7 +247,11 @@ class Prediction:
                         "peak_force_N": float(pick(sol.component_peak)[i]),
                         "flattening_m": float(pick(sol.flattening)[i]),
                         "note": _contact_note(
-                            bool(pick(sol.reached)[i]), float(pick(sol.crush_end_time)), self.ts[-1]
+                            bool(pick(sol.reached)[i]),
+                            float(pick(sol.crush_end_time)),
+                            self.ts[-1],
+                            float(pick(sol.restitution)[i]),
+                            bool(pick(sol.in_contact)[i]),
                         ),
                     }
                     for i, name in enumerate(self.component_names)
@@ -254,8 +265,12 @@ class Prediction:
         return rows
 
 
-def _contact_note(reached: bool, crush_end: float, t_end: float) -> str:
-    """Why a component has no contact time `t0` (NaN): "" when it was reached."""
+def _contact_note(reached: bool, crush_end: float, t_end: float, restitution: float, in_contact: bool) -> str:
+    """Why a component has no contact time `t0` or no restitution (NaN); "" when it has both."""
+    if reached and in_contact:
+        return f"restitution: still in contact at the end of the simulated time ({t_end * 1e3:.4g} ms)"
+    if reached and math.isnan(restitution):
+        return "restitution: none, it met the other body without approach (touching it from the start)"
     if reached:
         return ""
     if math.isfinite(crush_end):
@@ -320,7 +335,25 @@ def failure_reasons(result: diffrax.RESULTS, failed) -> list[str]:
     return sorted(reasons)
 
 
-def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str) -> None:
+def out_of_steps(result: diffrax.RESULTS) -> np.ndarray:
+    """Mask of the cases (of a batch's `result`, or of one) whose solve stopped at `max_steps`."""
+    return np.atleast_1d(np.asarray(result == diffrax.RESULTS.max_steps_reached))
+
+
+def with_more_steps(model: DroneStrikeModel) -> DroneStrikeModel:
+    """The model of the second try: [`RETRY_STEPS`][] times its `max_steps`."""
+    return dataclasses.replace(model, max_steps=RETRY_STEPS * model.max_steps)
+
+
+def step_advice(model: DroneStrikeModel) -> str:
+    """The remedy a solve failure names: the step limits tried and the tolerance."""
+    return (
+        f"Raise model.max_steps (tried {model.max_steps} and {RETRY_STEPS * model.max_steps}) "
+        "or loosen model.rtol if the step limit was hit"
+    )
+
+
+def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str, model: DroneStrikeModel) -> None:
     ok = np.atleast_1d(np.asarray(diffrax.is_successful(sol.result)))
     finite = np.atleast_1d(np.all(np.isfinite(np.asarray(sol.force)), axis=-1))
     bad = ~ok | ~finite
@@ -332,8 +365,7 @@ def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str) -> N
         reason = "non-finite force (check the inputs)"
     raise SolveError(
         f"{name or 'scenario'}: the solve failed at {v}: "
-        f"{reason or 'non-finite force'}. Raise model.max_steps or loosen model.rtol if the "
-        "step limit was hit."
+        f"{reason or 'non-finite force'}. {step_advice(model)}."
     )
 
 
@@ -381,11 +413,22 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
     dtype = model.projectile.length.dtype
     run = _compiled(v.ndim == 1, is_uniform(ts))
     jts = jnp.asarray(ts, dtype=dtype)
-    if v.ndim == 1:
-        sol, running = in_chunks(lambda x: run(model, x, jts), jnp.asarray(v, dtype=dtype), CHUNK)
-    else:
-        sol, running = run(model, jnp.asarray(v, dtype=dtype), jts)
-    _raise_failures(sol, v, scenario.name)
+
+    def solved(model, v):
+        if v.ndim == 1:
+            return in_chunks(lambda x: run(model, x, jts), jnp.asarray(v, dtype=dtype), CHUNK)
+        return run(model, jnp.asarray(v, dtype=dtype), jts)
+
+    sol, running = solved(model, v)
+    retry = out_of_steps(sol.result)
+    if np.any(retry):
+        more = with_more_steps(model)
+        check_memory(
+            more, int(retry.sum()), samples, chunk=CHUNK, kept=KEPT_ARRAYS, max_memory=max_memory, where=where
+        )
+        again = solved(more, v[retry] if v.ndim else v)
+        sol, running = replace_rows((sol, running), retry, again) if v.ndim else again
+    _raise_failures(sol, v, scenario.name, model)
     classes = classify_velocities(model, scenario.classification, v)
     if warn:
         for c in classes:

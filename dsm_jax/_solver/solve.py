@@ -17,6 +17,10 @@ from .batch import in_chunks
 from .compile import jit
 from .integrate import integrate
 
+#: Approach velocity (share of `v_i`) under which a body meeting another has no restitution:
+#: a stacked body touching the other from the start rides with it, it does not strike it.
+APPROACH_FLOOR = 1e-3
+
 
 class ImpactSolution(eqx.Module):
     """The force-time curve of one impact and its diagnostics (SI units).
@@ -43,7 +47,11 @@ class ImpactSolution(eqx.Module):
     - `max_deflection` [m]: the maximum of `y` on the interpolant, like the peak force.
     - `restitution`: coefficient of restitution of each component: implied by `k_e, t_f`
       for a half-sine pulse; for an elastic-plastic body its separation velocity over its
-      approach velocity (relative to what it meets; NaN if still in contact at `ts[-1]`).
+      approach velocity (relative to what it meets); NaN if still in contact at `ts[-1]`, or
+      if it met the other body at under [`APPROACH_FLOOR`][] of `v_i` (touching it from the
+      start: no impact to restitute).
+    - `in_contact`: whether each elastic-plastic body is still pressed on what it meets at
+      `ts[-1]` (False for half-sine pulses and bodies not reached).
     - `component_peak` [N]: each component's peak axial force: `V_i sqrt(k_e m_i)` for a
       half-sine pulse, the largest force at its front for an elastic-plastic body (on the
       target, or on the body it stacks on; on the interpolant, like the peak force); 0
@@ -67,6 +75,7 @@ class ImpactSolution(eqx.Module):
     impulse: jnp.ndarray
     max_deflection: jnp.ndarray
     restitution: jnp.ndarray
+    in_contact: jnp.ndarray
     component_peak: jnp.ndarray
     flattening: jnp.ndarray
     result: diffrax.RESULTS
@@ -327,7 +336,7 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
     else:
         max_deflection = jnp.max(y)
     impulse = _impulse(model, states, ts, t0, V_end)
-    peak, restitution, flattening = _component_diagnostics(
+    peak, restitution, in_contact, flattening = _component_diagnostics(
         model, reached, V_end, x_end, p, d, t_steps, n_saved, x_steps, dx_steps, t0 / time, scale
     )
     if b:
@@ -357,6 +366,7 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
         impulse=impulse,
         max_deflection=max_deflection,
         restitution=restitution,
+        in_contact=in_contact,
         component_peak=peak,
         flattening=flattening,
         result=steps.result,
@@ -365,7 +375,8 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
 
 
 def _component_diagnostics(model, reached, V, x_end, p, d, t_steps, n_saved, x_steps, dx_steps, t0, scale):
-    """Per-component peak force [N], restitution and flattening [m] (see [`ImpactSolution`][]).
+    """Per-component peak force [N], restitution, contact at the end and flattening [m]
+    (see [`ImpactSolution`][]).
 
     `p`, `d` are the bodies' states on the output grid, `x_end` the physical end state and
     `t0` the scaled contact times.
@@ -375,8 +386,9 @@ def _component_diagnostics(model, reached, V, x_end, p, d, t_steps, n_saved, x_s
     peak = jnp.where(comp.half_sine, V_hit * jnp.sqrt(comp.stiffness * comp.mass), 0.0)
     restitution = jnp.where(comp.half_sine, comp.restitution(), jnp.nan)
     flattening = jnp.full((comp.count,), jnp.nan, dtype=V.dtype)
+    in_contact = jnp.zeros((comp.count,), dtype=bool)
     if not model.n_bodies:
-        return peak, restitution, flattening
+        return peak, restitution, in_contact, flattening
     k, b = (5 if model.hard else 3), model.n_bodies
     idx = jnp.asarray(comp.elastic_plastic, dtype=int)
     p_end, r_end, d_end = (x_end[k + j * b : k + (j + 1) * b] for j in range(3))
@@ -394,8 +406,10 @@ def _component_diagnostics(model, reached, V, x_end, p, d, t_steps, n_saved, x_s
         base_r_end = base_r_end.at[pos[j]].set(r_end[pos[i]])
     separated = (contact.force(p_end, p_end + d_end, *laws) <= 0) & (r_end - base_r_end < 0) & reached[idx]
     approach = jnp.where(reached[idx], V[idx] - base_r_hit, 1.0)
-    e = jnp.where(separated, -(r_end - base_r_end) / approach, jnp.nan)
-    return peak, restitution.at[idx].set(e), flattening
+    met = approach > APPROACH_FLOOR * scale[1]  # scale[1]: v_i
+    e = jnp.where(separated & met, -(r_end - base_r_end) / jnp.where(met, approach, 1.0), jnp.nan)
+    in_contact = in_contact.at[idx].set(reached[idx] & ~separated)
+    return peak, restitution.at[idx].set(e), in_contact, flattening
 
 
 def still_running(model: DroneStrikeModel, sol: ImpactSolution):
@@ -403,9 +417,8 @@ def still_running(model: DroneStrikeModel, sol: ImpactSolution):
     has not ended, a half-sine pulse ends later, or an elastic-plastic body is still in contact."""
     comp = model.projectile.components
     ends = jnp.where(comp.half_sine, sol.contact_time + comp.duration, -jnp.inf)
-    in_contact = ~comp.half_sine & sol.reached & jnp.isnan(sol.restitution)
     late = jnp.nan_to_num(ends, nan=-jnp.inf) > sol.ts[-1]
-    return jnp.isnan(sol.crush_end_time) | jnp.any(late | in_contact)
+    return jnp.isnan(sol.crush_end_time) | jnp.any(late | sol.in_contact)
 
 
 def is_uniform(ts: np.ndarray) -> bool:
