@@ -42,7 +42,7 @@ BODY_WEIGHT = 10.0
 #: Weight of the impulse `J` in the error norm. Left out, the steps follow the motion alone,
 #: and a step over the crush end's switch (where `s` and `v` barely change but the load drops)
 #: integrates `J` 0.5 % off the momentum of a 102 mm drone at 132 m/s (issue 15); weighted 1x
-#: it is 1.2e-4 off, for 83 -> 99 steps there and +-5 % on the presets' counts.
+#: it is 7e-5 off, for 83 -> 99 steps there and -11..+2 % on the presets' step counts.
 IMPULSE_WEIGHT = 1.0
 
 
