@@ -230,6 +230,7 @@ def test_stacked_pair_conserves_momentum():
         assert float(momentum) == pytest.approx(-float(forces[0]), rel=1e-10)
 
 
+@pytest.mark.slow
 def test_a_body_touching_the_other_from_the_start_has_no_restitution():
     """Motor 2 starts where motor 1 ends: the two ride together and motor 2 never strikes
     motor 1, so its restitution (separation over approach velocity) is undefined: NaN with a

@@ -182,6 +182,7 @@ def test_long_simulated_time_solves_within_the_default_step_limit():
     assert float(sol.impulse) == pytest.approx(momentum, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_impulse_of_a_drone_used_up_at_speed_is_its_momentum():
     """A random drone of issue 15 (segments and a table, no component, 132 m/s): the rear part
     is used up at speed and the load drops at once while `s` and `v` barely change. Its
