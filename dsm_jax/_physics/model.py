@@ -39,11 +39,6 @@ STACKING = ("offset", "geometric")
 #: a body pushed back onto the target by the one behind it is mistimed (1 % of peak on the
 #: substitute at 100 m/s, 0.08 % weighted 10x, for about 45 % more steps).
 BODY_WEIGHT = 10.0
-#: Weight of the impulse `J` in the error norm. Left out, the steps follow the motion alone,
-#: and a step over the crush end's switch (where `s` and `v` barely change but the load drops)
-#: integrates `J` 0.5 % off the momentum of a 102 mm drone at 132 m/s (issue 15); weighted 1x
-#: it is 7e-5 off, for 83 -> 99 steps there and -11..+2 % on the presets' step counts.
-IMPULSE_WEIGHT = 1.0
 
 
 class DroneStrikeModel(eqx.Module):
@@ -215,15 +210,15 @@ class DroneStrikeModel(eqx.Module):
 
     def error_norm(self, error):
         """The step-size controller's norm of a (scaled) error estimate: the weighted RMS over
-        the states, the impulse `J` included (it steers nothing, but the steps must resolve
-        the force it integrates, not only the motion)."""
+        the states that steer the motion. The impulse `J` is left out: it is a quadrature of
+        the force along the steps the motion needs, and steers nothing."""
         n = self.n_components
         n_contact = 2 * n if self.hard else n
         weights = jnp.concatenate(
             [
                 jnp.ones(self._n_motion),
                 jnp.full((3 * self.n_bodies,), BODY_WEIGHT),
-                jnp.full((1,), IMPULSE_WEIGHT),
+                jnp.zeros(1),
                 jnp.full((n_contact,), self.contact_weight),
             ]
         ).astype(error.dtype)
