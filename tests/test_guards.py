@@ -212,9 +212,10 @@ def test_failed_cases_kept_as_failed_rows():
     assert out["error"][0] == "" and "maximum number of solver steps" in out["error"][1]
     for key in ("peak_force_N", "impulse_Ns", "max_deflection_m", "peak_motor_1_N"):
         assert np.isfinite(out[key][0]) and np.isnan(out[key][1]), key
-    # the case that solved is that of a study without the failing one
-    alone = dsm_jax.evaluate_cases(sc, names, values[:1])
-    assert out["peak_force_N"][0] == pytest.approx(alone["peak_force_N"][0], rel=1e-9)
+    # the case that solved is that of a study of the same width without the failing one (a
+    # batch of another width is another program, whose round-off can move a step: 1.2e-9)
+    alone = dsm_jax.evaluate_cases(sc, names, values[[0, 0]])
+    assert out["peak_force_N"][0] == pytest.approx(alone["peak_force_N"][0], rel=1e-12)
     with pytest.raises(dsm_jax.ConfigError, match=r"failures = 'skip': must be 'raise' or 'keep'"):
         dsm_jax.evaluate_cases(sc, names, values, failures="skip")
 

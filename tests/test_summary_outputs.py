@@ -182,6 +182,31 @@ def test_long_simulated_time_solves_within_the_default_step_limit():
     assert float(sol.impulse) == pytest.approx(momentum, rel=1e-5)
 
 
+@pytest.mark.slow  # compiles a model of its own (~20 s)
+def test_impulse_of_a_drone_used_up_at_speed_is_its_momentum():
+    """A random drone of issue 15 (segments and a table, no component, 132 m/s): the rear part
+    is used up at speed and the load drops at once while `s` and `v` barely change. Its
+    impulse is `M v_i` only if the steps resolve the load `J` integrates (5.1e-3 off when
+    they followed the motion alone, 7.5e-5 now)."""
+    length = 0.102
+    segments = [
+        dsm_jax.Segment(0.0, 0.017, 0.289 * 0.017, 2517.0),
+        dsm_jax.Segment(0.017, 0.043, 0.949 * 0.026, 320.0),
+        dsm_jax.Segment(0.043, length, 2.611 * 0.059, 100.0),
+    ]
+    table = dsm_jax.Distribution(
+        s=[0.0, 0.003, 0.038, 0.087, length],
+        mass_per_length=[0.033, 1.231, 0.735, 0.644, 0.643],
+        burst_load=[2711.0, 265.0, 478.0, 2999.0, 2144.0],
+    )
+    proj = dsm_jax.make_projectile(length, segments, table)
+    p = dsm_jax.simulate(
+        dsm_jax.Scenario(model=dsm_jax.DroneStrikeModel(proj, dsm_jax.RigidTarget()), velocity=131.9)
+    )
+    assert float(p.crushed_length[-1]) >= length  # used up, not stopped
+    assert float(p.impulse) == pytest.approx(float(proj.total_mass) * 131.9, rel=2e-4)
+
+
 # --- against the sharp reference (slow) ------------------------------------------------------
 
 

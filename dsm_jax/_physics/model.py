@@ -10,8 +10,9 @@ afterwards, where `s(t)` crosses each component's start (see `_solver/solve.py`)
 no state. An elastic-plastic component (MODEL.md 9, `contact.py`) is a body of its own: its
 overlap `p_i` [m] with the surface it meets (negative: the gap before contact), its velocity
 `r_i` [m/s] relative to the target surface and its recovered overlap `d_i = h_i - p_i` [m]
-(`h_i` the largest overlap so far) are states. `J` [N s] is the impulse of the force less
-the half-sine pulses (those have a closed form), integrated with the motion.
+(`h_i` the largest overlap so far) are states. `J` [N s] is the impulse of the axial load
+less the half-sine pulses (those have a closed form), integrated with the motion; the
+contact force's impulse is `f J` (`f` the target's normal factor).
 
 The ODE is integrated in scaled variables (lengths by `L`, velocities by `v_i`, times by
 `L / v_i`) so that one tolerance fits every state and float32 stays usable.
@@ -210,19 +211,19 @@ class DroneStrikeModel(eqx.Module):
 
     def error_norm(self, error):
         """The step-size controller's norm of a (scaled) error estimate: the weighted RMS over
-        the states that steer the motion. The impulse `J` is left out: it is a quadrature of
-        the force along the steps the motion needs, and steers nothing."""
+        the states. The impulse `J` counts: where a used-up drone's load drops at speed, the
+        motion barely changes, and only `J` sees the step that jumps the drop."""
         n = self.n_components
         n_contact = 2 * n if self.hard else n
         weights = jnp.concatenate(
             [
                 jnp.ones(self._n_motion),
                 jnp.full((3 * self.n_bodies,), BODY_WEIGHT),
-                jnp.zeros(1),
+                jnp.ones(1),
                 jnp.full((n_contact,), self.contact_weight),
             ]
         ).astype(error.dtype)
-        return jnp.sqrt(jnp.sum((weights * error) ** 2) / (error.shape[0] - 1))
+        return jnp.sqrt(jnp.sum((weights * error) ** 2) / error.shape[0])
 
     def initial_state(self, velocity):
         """The physical state at first contact, `t = 0`."""
@@ -412,7 +413,7 @@ class DroneStrikeModel(eqx.Module):
         bodies = []
         if self.n_bodies:
             bodies = list(self._body_rates(p, r, d, self.body_forces(p, d), hit_b, dv, frame))
-        impulse = f * (aim + self._bodies_load(p, d))
+        impulse = aim + self._bodies_load(p, d)
         clocks = [hit] if self.hard else []
         return jnp.concatenate([jnp.stack(motion), *bodies, impulse[None], *clocks, (1.0 - hit) * dv])
 
