@@ -6,8 +6,9 @@ offset or geometric stacking, rigid or deformable targets, 20-150 m/s. Positions
 whole millimetres and written either in metres from mm or from cm (`11 mm` and `1.1 cm`
 differ by rounding), so that geometric checks must use a tolerance relative to L.
 
-- `simulate` at default settings gives finite curves and diagnostics, or raises `SolveError`
-  (never a silent NaN, never another exception).
+- `simulate` at default settings solves every drawn drone (no `SolveError`, which issue 15
+  counts as a failure on a valid drone) and gives finite curves and diagnostics (never a
+  silent NaN, never another exception).
 - Soft impact (rigid target, normal incidence, no stacking), impact over within the grid:
   the impulse equals the momentum given up, `M v_i + sum_i e_i m_i V_i` (each reached
   component leaves with `-e_i V_i`; all other mass is stopped).
@@ -131,13 +132,13 @@ def drones(draw, rigid=None, stacking=None, components=(0, 3)):
 
 
 def solved(scenario):
-    """The prediction (or None after a SolveError) and whether the impact ran past the grid."""
+    """The prediction and whether the impact ran past the grid; a `SolveError` fails the test."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             p = dsm_jax.simulate(scenario)
-        except dsm_jax.SolveError:
-            return None, True
+        except dsm_jax.SolveError as error:
+            pytest.fail(f"a valid drone did not solve at default settings: {error}")
     running = any(issubclass(w.category, dsm_jax.DurationWarning) for w in caught)
     return p, running
 
@@ -153,8 +154,6 @@ def check_finite(p) -> None:
 
 def check_drone(scenario, info) -> None:
     p, running = solved(scenario)
-    if p is None:
-        return  # a SolveError is an allowed outcome here (counted by the slow study, issue 15)
     check_finite(p)
     if info["rigid"] and not info["stacked"] and not running:
         model = scenario.model
@@ -190,8 +189,8 @@ def check_against_sharp(scenario) -> None:
     ts = dsm_jax.time_grid(scenario)
     try:
         p = dsm_jax.simulate(scenario, ts=ts, warn=False)
-    except dsm_jax.SolveError:
-        return
+    except dsm_jax.SolveError as error:
+        pytest.fail(f"a valid drone did not solve at default settings: {error}")
     sharp = sharp_simulate(case_from_model(scenario.model), scenario.velocity, ts, rtol=1e-9)
     model = scenario.model
     length, eps = float(model.projectile.length), float(model.smoothing)
