@@ -296,12 +296,14 @@ def test_hard_impact_with_huge_free_target_is_soft(solve_jit, ts_sub, sub_rigid)
 @pytest.mark.slow
 def test_inclination_scales_force_on_rigid_target(solve_jit, ts_sub, sub_rigid):
     """Rigid target: the crush stays axial, the normal force is f = sin(gamma) cos(xi) times it."""
-    normal = np.asarray(solve_jit(sub_rigid, V_K6, ts_sub).force)
+    upright = solve_jit(sub_rigid, V_K6, ts_sub)
+    normal = np.asarray(upright.force)
     gamma, xi = math.radians(60.0), math.radians(25.0)
     tilted = set_leaf(set_leaf(sub_rigid, lambda m: m.target.gamma, gamma), lambda m: m.target.xi, xi)
-    force = np.asarray(solve_jit(tilted, V_K6, ts_sub).force)
+    sol = solve_jit(tilted, V_K6, ts_sub)
     f = math.sin(gamma) * math.cos(xi)
-    np.testing.assert_allclose(force, f * normal, rtol=1e-12, atol=1e-12 * normal.max())
+    np.testing.assert_allclose(np.asarray(sol.force), f * normal, rtol=1e-12, atol=1e-12 * normal.max())
+    assert float(sol.impulse) == pytest.approx(f * float(upright.impulse), rel=1e-12)
 
 
 def test_constant_relative_velocity_closed_form(solve_jit, ts_sub, sub_rigid):

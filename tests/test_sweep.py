@@ -94,6 +94,7 @@ def test_rigid_target_force_scales_with_sin_gamma(swept):
     """On a rigid target gamma only scales the reported normal force (MODEL.md 2.4)."""
     ratio = swept["peak_force_N"][2] / swept["peak_force_N"][1]
     assert abs(ratio - np.sin(30 * DEG)) < 1e-9
+    assert swept["impulse_Ns"][2] / swept["impulse_Ns"][1] == pytest.approx(np.sin(30 * DEG), rel=1e-9)
     assert abs(swept["t_peak_s"][2] - swept["t_peak_s"][1]) == 0.0
     assert swept["peak_force_N"][3] > swept["peak_force_N"][1]  # stiffer motor 2: higher pulse
 

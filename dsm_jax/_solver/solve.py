@@ -236,7 +236,8 @@ def _impulse(model, states, ts, t0, V):
     the integrated `tau_i`, `V_i` being fixed once in contact); the rest of the force (crush
     load, elastic-plastic bodies) is the state `J`, integrated by the solver along the steps
     that resolve its switches, so it moves smoothly with the inputs, unlike a sum over output
-    samples. `states` are the physical states on `ts`.
+    samples. Both are axial; the normal factor `f` makes them normal. `states` are the
+    physical states on `ts`.
     """
     j = model.impulse_index
     rest = states[-1, j] - states[0, j]
@@ -246,7 +247,7 @@ def _impulse(model, states, ts, t0, V):
         phases = tau[0] / duration, tau[1] / duration
     else:
         phases = (ts[0] - t0) / duration, (ts[-1] - t0) / duration
-    return rest + model.target.normal_factor() * jnp.sum(_pulse_integral(model, *phases, V))
+    return model.target.normal_factor() * (rest + jnp.sum(_pulse_integral(model, *phases, V)))
 
 
 def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> ImpactSolution:
