@@ -116,7 +116,7 @@ def test_default_tolerances_match_the_converged_solution_across_velocities(name)
     tight = dataclasses.replace(scenario.model, rtol=1e-10, atol=1e-13, max_steps=8192)
     default_solve = jax.jit(lambda v: dsm_jax.solve(scenario.model, v, ts))
     tight_solve = jax.jit(lambda v: dsm_jax.solve(tight, v, ts))
-    # soft impact: t0 from the crossing of s(t) (measured <= 0.04 us); hard: integrated clocks
+    # soft impact: t0 from the crossing of s(t) (measured <= 0.07 us); hard: integrated clocks
     # tau_i (measured <= 0.5 us)
     t0_tol = 1e-6 if scenario.model.hard else 1e-7
     for v in scenario.velocity * np.array([0.9, 0.95, 0.98, 1.02, 1.05, 1.1]):

@@ -211,8 +211,10 @@ class DroneStrikeModel(eqx.Module):
 
     def error_norm(self, error):
         """The step-size controller's norm of a (scaled) error estimate: the weighted RMS over
-        the states. The impulse `J` counts: where a used-up drone's load drops at speed, the
-        motion barely changes, and only `J` sees the step that jumps the drop."""
+        the states that steer the motion, plus the impulse `J`'s error on top. Where a used-up
+        drone's load drops at speed the motion barely changes and only `J` sees the step that
+        jumps the drop; added on top (not averaged in), `J` can only shorten the steps the
+        motion needs."""
         n = self.n_components
         n_contact = 2 * n if self.hard else n
         weights = jnp.concatenate(
@@ -223,7 +225,7 @@ class DroneStrikeModel(eqx.Module):
                 jnp.full((n_contact,), self.contact_weight),
             ]
         ).astype(error.dtype)
-        return jnp.sqrt(jnp.sum((weights * error) ** 2) / error.shape[0])
+        return jnp.sqrt(jnp.sum((weights * error) ** 2) / (error.shape[0] - 1))
 
     def initial_state(self, velocity):
         """The physical state at first contact, `t = 0`."""
