@@ -1,5 +1,6 @@
 """Calibration: study validation before any fit, bounded transforms, identifiability, recovery."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import dsm_jax
 from dsm_jax import ConfigError
 from dsm_jax._analysis.calibration.fit import to_physical, to_unconstrained
 from dsm_jax._cli.main import main
+from dsm_jax._io.calibration_study import load_study
 
 ROOT = Path(__file__).parents[1]
 MOTOR = ROOT / "reference_curves" / "motor.toml"
@@ -257,8 +259,11 @@ def test_fixed_stiffness_leaves_duration_to_fit(study_dir):
 def test_virtual_motor_curves_reach_r2_099_with_the_contact_law():
     """Issue 13: with the elastic-plastic contact law (MODEL.md 9.1) the single-motor virtual
     curves at 80/100/120 m/s reach R^2 >= 0.99 in one joint fit from the study's generic start
-    (the half-sine reaches 0.89-0.90: calibration/README.md)."""
-    result = dsm_jax.calibrate(ROOT / "calibration" / "motor_elastic_plastic.toml")
+    (the half-sine reaches 0.89-0.90: calibration/README.md). The generic start alone: the
+    study's other seven starts only guard against a poor one, and cost seven times as much."""
+    study = load_study(ROOT / "calibration" / "motor_elastic_plastic.toml")
+    study = dataclasses.replace(study, fit=dataclasses.replace(study.fit, starts=1))
+    result = dsm_jax.calibrate(study)
     assert [c["r2"] >= 0.99 for c in result.curves] == [True, True, True]
 
 
@@ -276,8 +281,6 @@ def test_virtual_substitute_curves_reach_r2_097_jointly_with_geometric_stacking(
 def test_shipped_studies_load(path):
     """Every study of calibration/ reads (curves, config, parameters) without a solve, and its
     stored result is the one it writes."""
-    from dsm_jax._io.calibration_study import load_study
-
     study = load_study(path)
     assert study.curves and study.output is not None
     assert (study.output / "report.json").is_file(), f"{path.name}: no stored result in {study.output}"
