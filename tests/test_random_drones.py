@@ -14,9 +14,9 @@ differ by rounding), so that geometric checks must use a tolerance relative to L
   component leaves with `-e_i V_i`; all other mass is stopped).
 - A few drones against the sharp, event-based reference (dsm_reference/sharp.py).
 
-All under `-m slow` (each new structure compiles: 20-50 s on a loaded 2-core VM): 6 drones,
-10 more (`DSM_JAX_DRONES=1000` for the issue's full check), and 10 against the reference (the
-curve within 1 % of the peak outside the smoothed switches' bands, the impulse to 0.5 %).
+All under `-m slow` (each new structure compiles: 20-50 s on a loaded 2-core VM): 10 drones
+(`DSM_JAX_DRONES=1000` for the issue's full check), and 10 against the reference (the curve
+within 1 % of the peak outside the smoothed switches' bands, the impulse to 0.5 %).
 """
 
 import math
@@ -33,7 +33,6 @@ import dsm_jax
 from dsm_reference.sharp import sharp_simulate
 from tests.helpers import case_from_model, error_within_one_sample
 
-FAST = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 #: The slow run's drones: 10 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
 #: `DSM_JAX_DRONES=1000 python -m pytest -m slow tests/test_random_drones.py` is the issue's
 #: full check: 6.5-11 min per 100 drones on this 2-core machine (2026-12-24, two processes at
@@ -164,13 +163,6 @@ def check_drone(scenario, info) -> None:
         rebound = float(np.sum(np.where(reached, e * m * V, 0.0))) if m.size else 0.0
         given_up = float(model.projectile.total_mass) * scenario.velocity + rebound
         assert float(p.impulse) == pytest.approx(given_up, rel=5e-3), (float(p.impulse), given_up)
-
-
-@pytest.mark.slow
-@FAST
-@given(drones())
-def test_random_drones(drone):
-    check_drone(*drone)
 
 
 @pytest.mark.slow
