@@ -232,8 +232,8 @@ def test_cli_posterior_flag(tmp_path, capsys):
 
     t = np.linspace(0, 0.25e-3, 101)
     f = half_sine(t) + 0.02 * half_sine(t).max() * np.random.default_rng(1).standard_normal(t.size)
-    path = write(tmp_path, f, t, fit="starts = 2\nmax_steps = 300\nchains = 2\ndraws = 200\nwarmup = 200")
+    path = write(tmp_path, f, t, fit="starts = 2\nmax_steps = 300\nchains = 2\ndraws = 50\nwarmup = 50")
     assert main(["calibrate", str(path), "--output", str(tmp_path / "out"), "--posterior"]) == 0
     out = capsys.readouterr().out
-    assert "posterior: 2 chains x 200 draws" in out and "R-hat" in out
+    assert "posterior: 2 chains x 50 draws" in out and "R-hat" in out
     assert (tmp_path / "out" / "posterior.nc").is_file()
