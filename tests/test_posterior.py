@@ -195,6 +195,26 @@ def test_lognormal_prior_density_on_u():
     np.testing.assert_allclose(uniform.quantiles([0.05, 0.5, 0.95])[:, 0], [2.5, 7.0, 11.5], rtol=2e-3)
 
 
+@pytest.mark.parametrize("stuck", [["b"], ["a", "b", "c"]])
+def test_plots_of_draws_without_spread(tmp_path, stuck):
+    """A parameter whose draws are one value (a chain stuck at a bound, a short chain) has no
+    density to estimate: the corner and trace plots leave it out and name it, and are written."""
+    import arviz as az
+
+    from dsm_jax._plot.posterior import plot_corner, plot_trace
+
+    rng = np.random.default_rng(0)
+    draws = {name: 1e3 * (1 + 0.1 * rng.standard_normal((2, 30))) for name in "abc"}
+    for name in stuck:
+        draws[name] = np.full((2, 30), 5e3)
+    draws["c"][:, ::2] += 1e-10  # within round-off of one value
+    idata = az.from_dict(posterior=draws)
+    for plot in (plot_corner, plot_trace):
+        path = tmp_path / f"{plot.__name__}.png"
+        plot(idata, path)
+        assert path.stat().st_size > 0
+
+
 @pytest.mark.slow
 def test_interval_coverage_over_repeated_noisy_curves(tmp_path):
     """90 % intervals of k_e and t_f cover the truth in at least 16 of 20 curves with known noise."""

@@ -40,27 +40,51 @@ def plot_band(curves: list[dict], path) -> None:
     save(fig, path, dpi=110)
 
 
+def _varying(idata, names) -> tuple[list, list]:
+    """The parameters whose draws vary, and those whose draws are (to round-off) one value.
+
+    A chain stuck at a bound, or a parameter the curves do not inform sampled over a short
+    chain, can give draws without spread; a density estimate of those has no bandwidth
+    (arviz raises), so they are left out of the density plots and named instead.
+    """
+    varying, constant = [], []
+    for name in names:
+        x = np.asarray(idata.posterior[name]).ravel()
+        spread = np.ptp(x) if x.size else 0.0
+        ok = np.all(np.isfinite(x)) and spread > 1e-9 * max(float(np.max(np.abs(x))), np.finfo(float).tiny)
+        (varying if ok else constant).append(name)
+    return varying, constant
+
+
+def _note_constant(fig, constant) -> None:
+    if constant:
+        fig.suptitle(f"draws without spread, not shown: {', '.join(constant)}", fontsize=8)
+
+
 def plot_corner(idata, path) -> None:
     """Pair plot of the parameters' draws with their marginals (arviz `plot_pair`; one parameter:
-    `plot_posterior`)."""
+    `plot_posterior`). Parameters whose draws do not vary are named in the title instead."""
     az = _arviz()
-    names = _parameters(idata)
+    names, constant = _varying(idata, _parameters(idata))
     p = len(names)
     fig = new_figure(figsize=(max(3.0, 2.4 * p), max(3.0, 2.4 * p)))
     if p == 1:
         az.plot_posterior(idata, var_names=names, hdi_prob=0.9, ax=fig.subplots(), show=False)
-    else:
+    elif p > 1:
         axes = fig.subplots(p, p, squeeze=False)
         az.plot_pair(idata, var_names=names, kind="kde", marginals=True, ax=axes, show=False,
                      kde_kwargs={"contour": True, "fill_last": False})  # fmt: skip
+    _note_constant(fig, constant)
     save(fig, path, dpi=100)
 
 
 def plot_trace(idata, path) -> None:
-    """Trace and per-chain density of every parameter (arviz `plot_trace`)."""
+    """Trace and per-chain density of every parameter whose draws vary (arviz `plot_trace`)."""
     az = _arviz()
-    names = _parameters(idata)
-    fig = new_figure(figsize=(8, 1.8 * len(names) + 0.6))
-    axes = fig.subplots(len(names), 2, squeeze=False)
-    az.plot_trace(idata, var_names=names, axes=axes, show=False)
+    names, constant = _varying(idata, _parameters(idata))
+    fig = new_figure(figsize=(8, 1.8 * max(len(names), 1) + 0.6))
+    if names:
+        axes = fig.subplots(len(names), 2, squeeze=False)
+        az.plot_trace(idata, var_names=names, axes=axes, show=False)
+    _note_constant(fig, constant)
     save(fig, path, dpi=90)
