@@ -65,14 +65,13 @@ def rigid_single_grad():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("target", ["rigid", pytest.param("deformable", marks=pytest.mark.slow)])
-def test_reverse_equals_diffrax_checkpoint_adjoint(target, rigid_single_grad):
-    """In a batch of three velocities with different step counts (the reverse loop runs as long
-    as the batch's longest solve): each gradient equals diffrax's to round-off, and on the
-    rigid target the single solve's. Batched and single solves round differently (XLA's
-    vectorised code), which the adaptive steps amplify (tests/test_batching.py): measured
-    5e-9 on the rigid target, the same with either adjoint (9e-5 on the plate)."""
-    model = substitute_model(target)
+def test_reverse_equals_diffrax_checkpoint_adjoint():
+    """On the plate (every state in play: the target's too), in a batch of three velocities with
+    different step counts (the reverse loop runs as long as the batch's longest solve): each
+    gradient equals diffrax's to round-off. One target only, to keep CI's slow step short: the
+    plate's states include the rigid wall's, and the rigid single solve's gradient is checked
+    against finite differences in tests/test_gradients.py and against its parts below."""
+    model = substitute_model("deformable")
     batched = eqx.filter_jit(jax.vmap(_GRAD, in_axes=(None, 0)))
     ours, steps = batched(model, VELOCITIES)
     theirs, _ = batched(with_options(model, adjoint="checkpoint"), VELOCITIES)
@@ -83,10 +82,6 @@ def test_reverse_equals_diffrax_checkpoint_adjoint(target, rigid_single_grad):
     # not vacuous: J reacts to v_i and to the motor stiffnesses
     assert np.all(np.abs(np.asarray(ours[1])) > 0)
     assert np.all(np.abs(np.asarray(ours[0].projectile.components.stiffness[1:])) > 0)
-    if target == "rigid":
-        single_model, single = rigid_single_grad
-        mine = jax.tree.map(lambda x: x[1], ours)
-        _assert_same_derivatives(mine, single, (single_model, VELOCITIES[1]), rtol=1e-7)
 
 
 @pytest.mark.slow
