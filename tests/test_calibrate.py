@@ -206,9 +206,11 @@ def recovery_dir(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("method", "max_steps"), [("adam", 2000), ("levenberg-marquardt", 200)])
+@pytest.mark.parametrize(("method", "max_steps"), [("levenberg-marquardt", 200)])
 def test_recovery_with_noise_and_shift_from_poor_starts(recovery_dir, method, max_steps):
-    """Every free parameter within 2 % from >= 3 starts (the given one is poor: 2x off)."""
+    """Every free parameter within 2 % from >= 3 starts (the given one is poor: 2x off). Adam
+    (6 x 2000 steps, 2.5-3 min of CI's slow step) passed too and is left out of CI; its fits
+    are checked on the motor studies (test_virtual_motor_curves_reach_r2_099_with_the_contact_law)."""
     path = recovery_dir / f"{method}.toml"
     path.write_text(
         RECOVERY_STUDY.format(config=(ROOT / "reference_curves" / "substitute.toml").as_posix(), method=method,
