@@ -29,7 +29,6 @@
 # (2 x 300 draws) to keep the notebook fast; use the defaults (4 x 1000) for a real study.
 
 # %%
-import os
 import tempfile
 import time
 import warnings
@@ -44,19 +43,14 @@ plt.rcParams.update({"figure.dpi": 80, "axes.grid": True, "grid.alpha": 0.3})
 REF = Path("../reference_curves").resolve()
 MODELS = Path("../calibration/models").resolve()
 WORK = Path(tempfile.mkdtemp(prefix="dsm-posterior-"))
-# CI executes this notebook with one optimiser start and chains of 20 draws
-# (`DSM_JAX_NOTEBOOK_SMOKE=1`, .ci/run): a check that every cell runs, not of its numbers.
-# The outputs stored here, and the numbers in the text, are from 2 starts and 2 x 300 draws.
-SMOKE = os.environ.get("DSM_JAX_NOTEBOOK_SMOKE") == "1"
-STARTS, DRAWS = (1, 20) if SMOKE else (2, 300)
 SAMPLER = """
 [fit]
 method = "nuts"
-starts = {starts}
+starts = 2
 max_steps = 300
 chains = 2
-draws = {draws}
-warmup = {draws}
+draws = 300
+warmup = 300
 noise = "{noise}"
 predict_velocities = ["80 m/s", "120 m/s", "150 m/s"]
 """
@@ -65,12 +59,7 @@ CURVE = f'\n[[study.curve]]\nfile = "{REF / "motor_rigid_v100.csv"}"\nvelocity =
 
 def run(name, config, parameters, noise):
     path = WORK / f"{name}.toml"
-    path.write_text(
-        f'[study]\nconfig = "{config}"\n'
-        + CURVE
-        + parameters
-        + SAMPLER.format(noise=noise, starts=STARTS, draws=DRAWS)
-    )
+    path.write_text(f'[study]\nconfig = "{config}"\n' + CURVE + parameters + SAMPLER.format(noise=noise))
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
