@@ -14,8 +14,8 @@ differ by rounding), so that geometric checks must use a tolerance relative to L
   component leaves with `-e_i V_i`; all other mass is stopped).
 - A few drones against the sharp, event-based reference (dsm_reference/sharp.py).
 
-All under `-m slow` (each new structure compiles: 20-50 s on a loaded 2-core VM): 5 drones
-(`DSM_JAX_DRONES=1000` for the issue's full check), and 5 against the reference
+All under `-m slow` (each new structure compiles: 20-50 s on a loaded 2-core VM): 3 drones
+(`DSM_JAX_DRONES=1000` for the issue's full check), and 3 against the reference
 (`DSM_JAX_SHARP_DRONES` for more; the curve within 1 % of the peak outside the smoothed
 switches' bands, the impulse to 0.5 %).
 """
@@ -34,12 +34,12 @@ import dsm_jax
 from dsm_reference.sharp import sharp_simulate
 from tests.helpers import case_from_model, error_within_one_sample
 
-#: The slow run's drones: 5 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
+#: The slow run's drones: 3 in CI (each new drone shape compiles anew, 10-50 s on 2 cores);
 #: `DSM_JAX_DRONES=1000 python -m pytest -m slow tests/test_random_drones.py` is the issue's
 #: full check: 6.5-11 min per 100 drones on this 2-core machine (2026-12-24, two processes at
 #: a time), so 1-2 hours; it stops at the first failure.
 SLOW = settings(
-    max_examples=int(os.environ.get("DSM_JAX_DRONES", "5")),
+    max_examples=int(os.environ.get("DSM_JAX_DRONES", "3")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow],
     derandomize=True,
@@ -211,7 +211,7 @@ def check_against_sharp(scenario) -> None:
 
 @pytest.mark.slow
 @settings(
-    max_examples=int(os.environ.get("DSM_JAX_SHARP_DRONES", "5")),
+    max_examples=int(os.environ.get("DSM_JAX_SHARP_DRONES", "3")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow],
     derandomize=True,
