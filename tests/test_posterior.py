@@ -216,6 +216,7 @@ def test_plots_of_draws_without_spread(tmp_path, stuck):
 
 
 @pytest.mark.slow
+@pytest.mark.campaign  # 20 NUTS runs: 7-12 min on 2 cores
 def test_interval_coverage_over_repeated_noisy_curves(tmp_path):
     """90 % intervals of k_e and t_f cover the truth in at least 16 of 20 curves with known noise."""
     import jax.numpy as jnp
@@ -252,7 +253,9 @@ def test_cli_posterior_flag(tmp_path, capsys):
 
     t = np.linspace(0, 0.25e-3, 101)
     f = half_sine(t) + 0.02 * half_sine(t).max() * np.random.default_rng(1).standard_normal(t.size)
-    path = write(tmp_path, f, t, fit="starts = 2\nmax_steps = 300\nchains = 2\ndraws = 50\nwarmup = 50")
+    path = write(
+        tmp_path, f, t, fit='starts = 2\nmax_steps = 300\nchains = 2\ndraws = 50\nwarmup = 50\nnoise = "ar1"'
+    )
     assert main(["calibrate", str(path), "--output", str(tmp_path / "out"), "--posterior"]) == 0
     out = capsys.readouterr().out
     assert "posterior: 2 chains x 50 draws" in out and "R-hat" in out
