@@ -50,8 +50,8 @@ def _varying(idata, names) -> tuple[list, list]:
     varying, constant = [], []
     for name in names:
         x = np.asarray(idata.posterior[name]).ravel()
-        spread = np.ptp(x) if x.size else 0.0
-        ok = np.all(np.isfinite(x)) and spread > 1e-9 * max(float(np.max(np.abs(x))), np.finfo(float).tiny)
+        ok = x.size > 0 and np.all(np.isfinite(x))
+        ok = ok and np.ptp(x) > 1e-9 * max(float(np.max(np.abs(x))), np.finfo(float).tiny)
         (varying if ok else constant).append(name)
     return varying, constant
 
