@@ -1,4 +1,4 @@
-"""Benchmark of one calibration against `scipy.optimize.least_squares` on the sharp scipy model.
+"""Benchmark of one calibration against `scipy.optimize.least_squares` on the scipy model.
 
 The problem: `k_e`, `t_f` (shared by both motors), `x_plas` and the burst-load scale fitted
 to the substitute-structure virtual test `reference_curves/ss_rigid_v107.csv` (2,001
@@ -6,7 +6,7 @@ points), 8 starts. dsm-jax runs in a fresh subprocess per method, so that its fi
 calibration pays every compile: wall time = import + compile + run; a second calibration in
 the same process gives the run alone. The baseline runs `least_squares` (trust-region
 reflective, 2-point finite-difference Jacobian, the same bounds, scaled parameters) from the
-same 8 starting points on `tests/sharp_reference.py` in this process. Prints a Markdown table;
+same 8 starting points on benchmarks/scipy_baseline.py in this process. Prints a Markdown table;
 `--write` puts it into benchmarks/README.md.
 
     python -m benchmarks.bench_calibrate [--write]
@@ -78,14 +78,14 @@ def run_dsm(method: str, max_steps: int, folder: Path) -> dict:
 
 
 def run_scipy(folder: Path) -> dict:
-    """least_squares on the sharp event-based model from the same 8 starting points."""
+    """least_squares on the event-driven scipy model from the same 8 starting points."""
     import jax.numpy as jnp
     from scipy.optimize import least_squares
 
     import dsm_jax
+    from benchmarks.scipy_baseline import scipy_force
     from dsm_jax._analysis.calibration.fit import _build_problem, _initial_points, to_physical
     from dsm_jax._analysis.inputs import apply, resolve
-    from dsm_reference.sharp import sharp_simulate
     from tests.helpers import case_from_model
 
     study = dsm_jax.load_study(folder / "adam.toml")
@@ -107,7 +107,7 @@ def run_scipy(folder: Path) -> dict:
 
     def residuals(z):
         m = apply(model, None, inputs, [float(x) for x in physical(z)])[0]
-        force = sharp_simulate(case_from_model(m), 107.4, curve.t, rtol=1e-6)["force"]
+        force = scipy_force(case_from_model(m), 107.4, curve.t)
         return (force - curve.force) / peak / np.sqrt(curve.t.size)
 
     def unit(x):

@@ -1,9 +1,11 @@
-"""Benchmark of the core model against the sharp scipy baseline, run in one process.
+"""Benchmark of the core model against the scipy baseline, run in one process.
 
 Substitute structure on the rigid target (examples/substitute_k6.toml), 2,001 output
-points on [0, 1.5 ms]. Baseline: the sharp event-driven `solve_ivp` RK45 (rtol 1e-6) of
-tests/sharp_reference.py, the user's alternative. Prints a Markdown table; with
-`--write` replaces the table in benchmarks/README.md.
+points on [0, 1.5 ms]; then the throughput table over the soft, hard and quadcopter cases,
+and the contact law. Baseline: the event-driven `solve_ivp` RK45 (rtol 1e-6) of
+benchmarks/scipy_baseline.py, the user's alternative written for speed; the sharp
+reference of the tests (dsm_reference/sharp.py, general and slower) gives the accuracy.
+Prints Markdown tables; with `--write` replaces them in benchmarks/README.md.
 
     python -m benchmarks.bench_core [--quick] [--write]
 """
@@ -23,16 +25,23 @@ import numpy as np
 
 import dsm_jax
 from benchmarks.readme_section import write_section
+from benchmarks.scipy_baseline import scipy_force
 from benchmarks.timing import best_interleaved
+from dsm_reference.sharp import sharp_simulate
+from tests.helpers import case_from_model, max_rel_error
 
 ROOT = Path(__file__).resolve().parents[1]
-from dsm_reference.sharp import sharp_simulate  # noqa: E402
-from tests.helpers import case_from_model  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 CONTACT_LAW = "substitute_rigid_k6_elastic_plastic"
 JOINT_STUDY = ROOT / "calibration" / "substitute_ep_joint.toml"
 TS = np.linspace(0.0, 1.5e-3, 2001)
+#: The throughput table's cases (presets; 2,001 output points over each one's default duration).
+THROUGHPUT = {
+    "substitute, soft (rigid target)": "substitute_rigid_k6",
+    "substitute, hard (plate K10)": "substitute_plate_k10",
+    "quadcopter 0 deg, soft": "quadcopter_0deg_rigid",
+}
 
 
 def best_of(fn, repeats):
@@ -42,6 +51,51 @@ def best_of(fn, repeats):
         jax.block_until_ready(fn())
         times.append(time.perf_counter() - t)
     return min(times)
+
+
+BASELINE = "scipy solve_ivp RK45, events, rtol 1e-6 (benchmarks/scipy_baseline.py; baseline)"
+
+
+def scipy_per_curve(solve, case, ts, velocities, repeats=3):
+    """Seconds per curve of a scipy solve at rtol 1e-6: the best of `repeats` loops over `velocities`."""
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for v in velocities:
+            solve(case, float(v), ts, rtol=1e-6)
+        times.append((time.perf_counter() - t) / len(velocities))
+    return min(times)
+
+
+def throughput(quick: bool) -> str:
+    """Soft, hard and quadcopter cases against the scipy baseline: one curve and a batch."""
+    n = 1_000 if quick else 10_000
+    lines = [
+        f"2,001 output points over each preset's default duration; velocities 85-150 m/s; batch of {n:,}.",
+        "",
+        "| case | scipy baseline | dsm-jax one curve | speed-up | dsm-jax batch, per curve | speed-up "
+        "| max error / peak |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, name in THROUGHPUT.items():
+        scenario = dsm_jax.preset(name)
+        case = case_from_model(scenario.model)
+        ts = np.linspace(0.0, float(dsm_jax.time_grid(scenario)[-1]), 2001)
+        solver = dsm_jax.force_solver(scenario.model, jnp.asarray(ts))
+        vs = jnp.linspace(85.0, 150.0, n)
+        jax.block_until_ready(solver(vs))
+        error = max(
+            max_rel_error(solver(v), sharp_simulate(case, v, ts, rtol=1e-10)["force"])
+            for v in (85.0, 107.4, 150.0)
+        )
+        t_base = scipy_per_curve(scipy_force, case, ts, np.linspace(85.0, 150.0, 4 if quick else 10))
+        t_one = best_of(lambda solver=solver: solver(101.0), 200)
+        t_batch = best_of(lambda solver=solver, vs=vs: solver(vs), 2) / n
+        lines.append(
+            f"| {label} | {t_base * 1e3:,.2f} ms | {t_one * 1e6:,.0f} µs | {t_base / t_one:,.1f}x "
+            f"| {t_batch * 1e6:,.0f} µs | {t_base / t_batch:,.1f}x | {error:.2e} |"
+        )
+    return "\n".join(lines)
 
 
 def contact_law(quick: bool) -> str:
@@ -146,25 +200,32 @@ def main():
     case = case_from_model(model)
     ts = jnp.asarray(TS)
 
-    # --- baseline: sharp scipy, per curve -------------------------------------------------
-    n_base = 5 if args.quick else 20
-    v_base = np.linspace(85.0, 150.0, n_base)
-    t = time.perf_counter()
-    for v in v_base:
-        sharp_simulate(case, float(v), TS, rtol=1e-6)
-    t_base = (time.perf_counter() - t) / n_base
-    rows = [("scipy solve_ivp RK45, sharp, events, rtol 1e-6 (baseline)", 1, t_base, 1.0, None)]
-
-    # --- dsm-jax: compile, then accuracy against the sharp solution (rtol 1e-10) ---------
+    # --- dsm-jax: compile; accuracy of every method against the sharp solution (rtol 1e-10) --
     t = time.perf_counter()
     solver = dsm_jax.force_solver(model, ts)
     jax.block_until_ready(solver(100.0))
     t_compile = time.perf_counter() - t
-    errors = []
-    for v in (85.0, 107.4, 150.0):
-        exact = sharp_simulate(case, v, TS, rtol=1e-10)["force"]
-        errors.append(np.max(np.abs(np.asarray(solver(v)) - exact)) / np.max(exact))
-    accuracy = max(errors)
+    exact = {v: sharp_simulate(case, v, TS, rtol=1e-10)["force"] for v in (85.0, 107.4, 150.0)}
+
+    def accuracy_of(solve):
+        return max(max_rel_error(solve(v), reference) for v, reference in exact.items())
+
+    accuracy = accuracy_of(solver)
+
+    # --- baseline: scipy per curve, and the tests' sharp reference at the same rtol ---------
+    v_base = np.linspace(85.0, 150.0, 5 if args.quick else 20)
+    t_base = scipy_per_curve(scipy_force, case, TS, v_base)
+    t_sharp = scipy_per_curve(sharp_simulate, case, TS, v_base)
+    rows = [
+        (BASELINE, 1, t_base, 1.0, accuracy_of(lambda v: scipy_force(case, v, TS))),
+        (
+            "sharp reference of the tests (dsm_reference/sharp.py), rtol 1e-6",
+            1,
+            t_sharp,
+            t_base / t_sharp,
+            accuracy_of(lambda v: sharp_simulate(case, v, TS, rtol=1e-6)["force"]),
+        ),
+    ]
 
     # --- dsm-jax: single curve, batches (chunks of 1,024 through one compiled program) -----
     t_single = best_of(lambda: solver(101.0), 200)
@@ -245,9 +306,8 @@ def main():
         "|---|---:|---:|---:|---:|---:|",
     ]
     for name, n, t_c, speedup, err in rows:
-        err_text = "0 (reference)" if err is None else f"{err:.2e}"
         lines.append(
-            f"| {name} | {n:,} | {t_c * 1e6:,.1f} µs | {1 / t_c:,.0f} | {speedup:,.1f}x | {err_text} |"
+            f"| {name} | {n:,} | {t_c * 1e6:,.1f} µs | {1 / t_c:,.0f} | {speedup:,.1f}x | {err:.2e} |"
         )
     lines += [
         "",
@@ -274,10 +334,15 @@ def main():
     ]
     table = "\n".join(lines)
     print(table)
+    cases_table = f"Machine: {machine}; jax {jax.__version__}; float64.\n\n" + throughput(args.quick)
+    print(cases_table)
     law_table = contact_law(args.quick)
     print(law_table)
     if args.write:
         write_section("core", table, "Core model (`python -m benchmarks.bench_core --write`)")
+        write_section(
+            "core-throughput", cases_table, "Throughput by case (`python -m benchmarks.bench_core --write`)"
+        )
         write_section(
             "core-contact-law", law_table, "Contact law (`python -m benchmarks.bench_core --write`)"
         )

@@ -4,7 +4,7 @@ Substitute structure on the rigid target (examples/substitute_k6.toml) at 107.4 
 inputs (velocity, k_e, t_f, x_plas, burst_scale, mass and position of a motor) and every
 summary output. dsm-jax: `local_sensitivity` (forward-mode Jacobian through the solver,
 rtol 1e-9) once compiled, and the compile; a velocity sweep of the table (`vmap`).
-Baseline: central differences of the sharp event-driven scipy model (tests/sharp_reference.py,
+Baseline: central differences of the event-driven scipy model (benchmarks/scipy_baseline.py,
 RK45 at rtol 1e-6, as in bench_core.py), 2 solves per input, run here. Prints a Markdown
 table; `--write` puts it into benchmarks/README.md between the sensitivity markers.
 
@@ -23,17 +23,17 @@ import numpy as np
 
 import dsm_jax
 from benchmarks.readme_section import write_section
+from benchmarks.scipy_baseline import scipy_force
+from tests.helpers import case_from_model
 
 ROOT = Path(__file__).resolve().parents[1]
-from dsm_reference.sharp import sharp_simulate  # noqa: E402
-from tests.helpers import case_from_model  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 INPUTS = ["velocity", "k_e", "t_f", "x_plas", "burst_scale", "mass[motor 1]", "position[motor 2]"]
 
 
 def _perturbed(case, velocity, name, delta):
-    """The sharp-reference case and velocity with one input moved by `delta` (SI)."""
+    """The scipy case and velocity with one input moved by `delta` (SI)."""
     case = copy.deepcopy(case)
     comps = case["components"]
     if name == "velocity":
@@ -54,20 +54,19 @@ def _perturbed(case, velocity, name, delta):
     return case, velocity
 
 
-def _summary(result, ts):
-    force = result["force"]
+def _summary(force, ts):
     return np.array([force.max(), ts[np.argmax(force)], np.trapezoid(force, ts)])
 
 
 def baseline(scenario, ts, nominal):
-    """Central differences of (peak, t_peak, impulse) of the sharp model: 2 solves per input."""
+    """Central differences of (peak, t_peak, impulse) of the scipy model: 2 solves per input."""
     case = case_from_model(scenario.model)
     t = time.perf_counter()
     for name, x in zip(INPUTS, nominal, strict=True):
         h = 1e-4 * abs(x)
         for sign in (1.0, -1.0):
             c, v = _perturbed(case, scenario.velocity, name, sign * h)
-            _summary(sharp_simulate(c, v, ts, rtol=1e-6), ts)
+            _summary(scipy_force(c, v, ts), ts)
     return time.perf_counter() - t
 
 
@@ -106,7 +105,7 @@ def main():
         "",
         "| method | table(s) | seconds | per table | vs baseline |",
         "|---|---:|---:|---:|---:|",
-        f"| scipy sharp RK45 rtol 1e-6, central differences, {2 * len(INPUTS)} solves (baseline) | 1 | "
+        f"| scipy RK45 rtol 1e-6, central differences, {2 * len(INPUTS)} solves (baseline) | 1 | "
         f"{t_base:.3f} | {t_base:.3f} | 1.0x |",
         f"| dsm-jax `local_sensitivity` (jacfwd, rtol 1e-9), after compile | 1 | {t_table:.3f} | {t_table:.3f} | "
         f"{t_base / t_table:.1f}x |",
@@ -116,7 +115,7 @@ def main():
         f"{t_sweep:.3f} | {t_sweep / velocities.size:.3f} | {t_base * velocities.size / t_sweep:.1f}x |",
         "",
         f"- velocity sweep, first call (compile + run): {t_sweep_first:.1f} s",
-        "- the baseline's derivatives are finite differences of the sharp model (step 1e-4 of the value); "
+        "- the baseline's derivatives are finite differences of the unsmoothed scipy model (step 1e-4 of the value); "
         "dsm-jax's are exact derivatives of the smoothed model at rtol 1e-9 (tests/test_sensitivity.py)",
     ]
     table = "\n".join(lines)

@@ -1,11 +1,12 @@
 """Benchmark of batched predictions (`evaluate_cases`) against the scipy baseline loop, in one process.
 
 Substitute structure on the rigid target (examples/substitute_k6.toml), default options,
-one time grid for the study (`study_grid`). Baseline: the sharp event-driven `solve_ivp`
-RK45 (rtol 1e-6) of tests/sharp_reference.py on the same grid, a few dozen curves, per curve
-(a sweep with it is a loop over cases). Peak memory is the process's maximum resident set
-size (`resource.getrusage`), read after each sweep. Prints a Markdown table; `--write`
-replaces the sweep section of benchmarks/README.md.
+one time grid for the study (`study_grid`). Baseline: the event-driven `solve_ivp` RK45
+(rtol 1e-6) of benchmarks/scipy_baseline.py on the same grid, with the peak force and the
+impulse of each curve, a few dozen curves, per curve (a sweep with it is a loop over
+cases). Peak memory is the process's maximum resident set size (`resource.getrusage`),
+read after each sweep. Prints a Markdown table; `--write` replaces the sweep section of
+benchmarks/README.md.
 
     python -m benchmarks.bench_sweep [--quick] [--write] [--devices N]
 """
@@ -32,10 +33,10 @@ import numpy as np  # noqa: E402
 
 import dsm_jax  # noqa: E402
 from benchmarks.readme_section import write_section  # noqa: E402
+from benchmarks.scipy_baseline import scipy_force  # noqa: E402
+from tests.helpers import case_from_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-from dsm_reference.sharp import sharp_simulate  # noqa: E402
-from tests.helpers import case_from_model  # noqa: E402
 
 EXAMPLE = ROOT / "examples" / "substitute_k6.toml"
 V_RANGE = (85.0, 150.0)
@@ -57,14 +58,18 @@ def main():
     ts = dsm_jax.study_grid(scenario, ["velocity"], np.array([[V_RANGE[0]]]))
     warnings.simplefilter("ignore", dsm_jax.DurationWarning)
 
-    # --- baseline: sharp scipy, blocks of a dozen curves on the same grid, run between the
+    # --- baseline: scipy, blocks of a dozen curves on the same grid, run between the
     # dsm-jax measurements (the machine's load varies: the ratio uses the median block) --------
     case = case_from_model(scenario.model)
     base_v = np.linspace(*V_RANGE, 12)
     blocks = []
 
+    def summary(v):
+        force = scipy_force(case, float(v), ts)
+        return np.max(force), np.trapezoid(force, ts)
+
     def baseline():
-        _, t = timed(lambda: [sharp_simulate(case, float(v), ts, rtol=1e-6) for v in base_v])
+        _, t = timed(lambda: [summary(v) for v in base_v])
         blocks.append(t / base_v.size)
 
     # --- dsm-jax: compile once (first chunk), then sweeps through the same program ---------
@@ -99,7 +104,7 @@ def main():
     t_base = float(np.median(blocks))
     rows.insert(
         0,
-        ("scipy solve_ivp RK45, sharp, events, rtol 1e-6 (baseline loop)", base_v.size * len(blocks), t_base),
+        ("scipy solve_ivp RK45, events, rtol 1e-6 (baseline loop)", base_v.size * len(blocks), t_base),
     )
 
     devices = jax.local_devices()

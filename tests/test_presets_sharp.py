@@ -1,5 +1,5 @@
 """Every preset at its own velocity: the smoothed model at the default width stays within 1 % of
-the peak force of the independent sharp, event-based reference (tests/sharp_reference.py).
+the peak force of the independent sharp, event-based reference (dsm_reference/sharp.py).
 
 Where the burst load jumps (the ends of uniform segments) the force is discontinuous in time,
 and the smoothed model's timing differs from the sharp one by O(smoothing) (here up to ~1.5 us,
