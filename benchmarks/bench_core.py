@@ -68,8 +68,10 @@ def scipy_per_curve(solve, case, ts, velocities, repeats=3):
 
 
 def throughput(quick: bool) -> str:
-    """Soft, hard and quadcopter cases against the scipy baseline: one curve and a batch."""
-    n = 1_000 if quick else 10_000
+    """Soft, hard and quadcopter cases against the scipy baseline: one curve and a batch, each
+    the best of 4 runs taken in turn with the baseline's (blocks of 10 curves and of 50 calls)."""
+    n, ones = (1_000 if quick else 10_000), 50
+    v_base = np.linspace(85.0, 150.0, 4 if quick else 10)
     lines = [
         f"2,001 output points over each preset's default duration; velocities 85-150 m/s; batch of {n:,}.",
         "",
@@ -88,9 +90,15 @@ def throughput(quick: bool) -> str:
             max_rel_error(solver(v), sharp_simulate(case, v, ts, rtol=1e-10)["force"])
             for v in (85.0, 107.4, 150.0)
         )
-        t_base = scipy_per_curve(scipy_force, case, ts, np.linspace(85.0, 150.0, 4 if quick else 10))
-        t_one = best_of(lambda solver=solver: solver(101.0), 200)
-        t_batch = best_of(lambda solver=solver, vs=vs: solver(vs), 2) / n
+        timed = best_interleaved(  # in turn, so that the machine's load hits all three alike
+            {
+                "base": lambda case=case, ts=ts: [scipy_force(case, v, ts) for v in v_base],
+                "one": lambda solver=solver: [solver(101.0) for _ in range(ones)],
+                "batch": lambda solver=solver, vs=vs: solver(vs),
+            },
+            4,
+        )
+        t_base, t_one, t_batch = timed["base"] / v_base.size, timed["one"] / ones, timed["batch"] / n
         lines.append(
             f"| {label} | {t_base * 1e3:,.2f} ms | {t_one * 1e6:,.0f} µs | {t_base / t_one:,.1f}x "
             f"| {t_batch * 1e6:,.0f} µs | {t_base / t_batch:,.1f}x | {error:.2e} |"
