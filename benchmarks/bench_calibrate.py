@@ -13,6 +13,7 @@ same 8 starting points on benchmarks/scipy_baseline.py in this process. Prints a
 """
 
 import argparse
+import copy
 import json
 import os
 import platform
@@ -105,9 +106,22 @@ def run_scipy(folder: Path) -> dict:
     def physical(z):  # z in [0, 1]^p: log or linear between the bounds
         return np.where(log, lower * (upper / np.where(log, lower, 1.0)) ** z, lower + (upper - lower) * z)
 
+    nominal = case_from_model(model)
+
+    def case_at(x):  # the case dict at parameters x, written directly, as a scipy user would
+        values = dict(zip([s.name for s in slots], x, strict=True))
+        case = copy.deepcopy(nominal) | {"burst_scale": values["burst_scale"]}
+        for c in case["components"]:
+            c["stiffness"], c["duration"] = values["k_e"], values["t_f"]
+            if c["stacks_on"] is not None:
+                c["plastic_offset"] = values["x_plas"]
+        return case
+
+    x = [float(v) for v in starts[0]]
+    assert case_at(x) == case_from_model(apply(model, None, inputs, x)[0]), "case_at is the model's case"
+
     def residuals(z):
-        m = apply(model, None, inputs, [float(x) for x in physical(z)])[0]
-        force = scipy_force(case_from_model(m), 107.4, curve.t)
+        force = scipy_force(case_at(physical(z)), 107.4, curve.t)
         return (force - curve.force) / peak / np.sqrt(curve.t.size)
 
     def unit(x):
@@ -150,7 +164,7 @@ def main():
             f"| {r['second']:.1f} s | {r['loss']:.5f} | {r['r2']:.3f} |"
         )
     lines.append(
-        f"| scipy `least_squares` (TRF, finite differences) on the sharp scipy model, {base['nfev']} solves "
+        f"| scipy `least_squares` (TRF, finite differences) on the scipy baseline, {base['nfev']} solves "
         f"| {base['wall']:.1f} s | – | – | {base['wall']:.1f} s | {base['loss']:.5f} | {base['r2']:.3f} |"
     )
     lines += ["", "Fitted values (SI):", ""]
