@@ -4,7 +4,8 @@ independent sharp reference: a speed-up against it is a speed-up on the same phy
 Both are event-driven RK45 solves without smoothing, written separately; the baseline runs
 at rtol 1e-6 (the benchmarks' setting), the reference at 1e-10. Agreement to 5e-4 of the
 peak on every sample is what an rtol 1e-6 solve gives (measured: 2e-7 to 6e-5 of the peak on
-the presets), far inside the 1 % accuracy target of the model itself.
+the presets), far inside the 1 % accuracy target of the model itself. Under `-m slow`: the benchmarks'
+helper, not the library, and the default suite is near its 5-minute limit.
 """
 
 import math
@@ -17,8 +18,9 @@ from benchmarks.scipy_baseline import scipy_force
 from dsm_reference.sharp import sharp_simulate
 from tests.helpers import case_from_model, max_rel_error
 
+pytestmark = pytest.mark.slow
 
-@pytest.mark.slow  # builds each preset with JAX (a few seconds each)
+
 @pytest.mark.parametrize(
     "preset, velocity",
     [("substitute_rigid_k6", 150.0), ("substitute_plate_k10", 104.2), ("quadcopter_0deg_rigid", 100.0)],
