@@ -44,9 +44,10 @@ def main():
     }
     for call in calls.values():  # compile
         call()
-    np.testing.assert_allclose(
-        calls["batch", "simulate"](), calls["batch", "force_solver"](), rtol=1e-9, atol=1e-6
-    )
+    # The two programs round differently (one has the model as constants), which at the
+    # default rtol can flip a step near a switch: agreement to 1e-6 of the peak, as in tests/test_solver.py.
+    reference = np.asarray(calls["batch", "force_solver"]())
+    np.testing.assert_allclose(calls["batch", "simulate"](), reference, rtol=0, atol=1e-6 * reference.max())
     best = best_interleaved({k: v for k, v in calls.items() if k[0] == "one curve"}, 30)
     best |= best_interleaved({k: v for k, v in calls.items() if k[0] == "batch"}, 5)
     rows = []
