@@ -19,7 +19,7 @@ from tqdm import tqdm  # the plain bar: tqdm.auto warns in kernels without ipywi
 
 from .._errors import ConfigError, DurationWarning, SolveError, ValidityWarning
 from .._physics.classify import VELOCITY_RANGE, ClassificationInputs, _rules, model_figures
-from .._solver.batch import in_chunks, replace_rows
+from .._solver.batch import in_chunks
 from .._solver.compile import filter_jit
 from .._solver.simulate import (
     Scenario,
@@ -27,11 +27,10 @@ from .._solver.simulate import (
     check_memory,
     estimate_duration,
     failure_reasons,
-    out_of_steps,
+    solved_again,
     spaced_grid,
     step_advice,
     time_grid,
-    with_more_steps,
 )
 from .._solver.solve import is_uniform, solve, still_running
 from .._solver.summary import summarize
@@ -274,19 +273,19 @@ def evaluate_cases(
             on_chunk=bar.update,
         )
 
-    with tqdm(total=n, disable=not progress, unit="case", desc="sweep", smoothing=0.1) as bar:
-        result = run(model, xs, chunk, bar)
-    retry = out_of_steps(result["_result"])
-    if np.any(retry):
-        more = with_more_steps(model)
-        m = int(retry.sum())
+    def solve_again(more, rows):
+        m = int(rows.sum())
         small = min(chunk, n_dev * math.ceil(2 ** math.ceil(math.log2(m)) / n_dev))
         kept = 1 if curves else 0
         check_memory(
             more, m, ts.size, chunk=small, kept=kept, max_memory=max_memory, where=f"{where}the retry: "
         )
         with tqdm(total=m, disable=not progress, unit="case", desc="sweep (more steps)") as bar:
-            result = replace_rows(result, retry, run(more, xs[retry], small, bar))
+            return run(more, xs[rows], small, bar)
+
+    with tqdm(total=n, disable=not progress, unit="case", desc="sweep", smoothing=0.1) as bar:
+        result = run(model, xs, chunk, bar)
+    result = solved_again(model, result, result["_result"], solve_again)
 
     outcome = result.pop("_result")
     finite = np.asarray(result.pop("_finite"))

@@ -335,14 +335,25 @@ def failure_reasons(result: diffrax.RESULTS, failed) -> list[str]:
     return sorted(reasons)
 
 
-def out_of_steps(result: diffrax.RESULTS) -> np.ndarray:
-    """Mask of the cases (of a batch's `result`, or of one) whose solve stopped at `max_steps`."""
-    return np.atleast_1d(np.asarray(result == diffrax.RESULTS.max_steps_reached))
-
-
 def with_more_steps(model: DroneStrikeModel) -> DroneStrikeModel:
     """The model of the second try: [`RETRY_STEPS`][] times its `max_steps`."""
     return dataclasses.replace(model, max_steps=RETRY_STEPS * model.max_steps)
+
+
+def solved_again(model: DroneStrikeModel, result, codes: diffrax.RESULTS, solve_again):
+    """`result` after the second try of its cases whose solve ran out of steps.
+
+    `codes`: the cases' diffrax results (a batch's, or one case's); `solve_again(more, rows)`
+    solves the cases of the mask `rows` on `more`, the model with [`RETRY_STEPS`][] times
+    its `max_steps` (and runs the memory guard for them first). Their results replace
+    those rows of `result` (all of it for one case); without such cases `result` is returned.
+    """
+    out_of_steps = np.asarray(codes == diffrax.RESULTS.max_steps_reached)
+    rows = np.atleast_1d(out_of_steps)
+    if not np.any(rows):
+        return result
+    again = solve_again(with_more_steps(model), rows)
+    return replace_rows(result, rows, again) if out_of_steps.ndim else again
 
 
 def step_advice(model: DroneStrikeModel) -> str:
@@ -419,15 +430,14 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
             return in_chunks(lambda x: run(model, x, jts), jnp.asarray(v, dtype=dtype), CHUNK)
         return run(model, jnp.asarray(v, dtype=dtype), jts)
 
-    sol, running = solved(model, v)
-    retry = out_of_steps(sol.result)
-    if np.any(retry):
-        more = with_more_steps(model)
+    def solve_again(more, rows):
         check_memory(
-            more, int(retry.sum()), samples, chunk=CHUNK, kept=KEPT_ARRAYS, max_memory=max_memory, where=where
+            more, int(rows.sum()), samples, chunk=CHUNK, kept=KEPT_ARRAYS, max_memory=max_memory, where=where
         )
-        again = solved(more, v[retry] if v.ndim else v)
-        sol, running = replace_rows((sol, running), retry, again) if v.ndim else again
+        return solved(more, v[rows] if v.ndim else v)
+
+    first = solved(model, v)
+    sol, running = solved_again(model, first, first[0].result, solve_again)
     _raise_failures(sol, v, scenario.name, model)
     classes = classify_velocities(model, scenario.classification, v)
     if warn:
