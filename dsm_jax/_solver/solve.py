@@ -237,7 +237,7 @@ def _impulse(model, states, ts, t0, V):
     load, elastic-plastic bodies) is the state `J`, integrated by the solver along the steps
     that resolve its switches, so it moves smoothly with the inputs, unlike a sum over output
     samples. Both are axial; the normal factor `f` makes them normal. `states` are the
-    physical states on `ts`.
+    physical states at `ts[0]` and `ts[-1]` (read from the steps, not from the whole grid).
     """
     j = model.impulse_index
     rest = states[-1, j] - states[0, j]
@@ -336,7 +336,7 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
         max_deflection = _local_max(lambda t: states_at(t)[:, 2], ts, jnp.argmax(y))[0]
     else:
         max_deflection = jnp.max(y)
-    impulse = _impulse(model, states, ts, t0, V_end)
+    impulse = _impulse(model, states_at(ts[jnp.asarray([0, -1])]), ts, t0, V_end)
     peak, restitution, in_contact, flattening = _component_diagnostics(
         model, reached, V_end, x_end, p, d, t_steps, n_saved, x_steps, dx_steps, t0 / time, scale
     )
