@@ -285,7 +285,7 @@ def evaluate_cases(
 
     with tqdm(total=n, disable=not progress, unit="case", desc="sweep", smoothing=0.1) as bar:
         result = run(model, xs, chunk, bar)
-    result = solved_again(model, result, result["_result"], solve_again)
+    result = solved_again(model, result, result["_result"] == diffrax.RESULTS.max_steps_reached, solve_again)
 
     outcome = result.pop("_result")
     finite = np.asarray(result.pop("_finite"))

@@ -199,12 +199,15 @@ def classify(model, inputs: ClassificationInputs | None, velocity: float) -> Cla
     return classify_velocities(model, inputs, [velocity])[0]
 
 
-def classify_velocities(model, inputs: ClassificationInputs | None, velocities) -> tuple[Classification, ...]:
+def classify_velocities(
+    model, inputs: ClassificationInputs | None, velocities, figures=None
+) -> tuple[Classification, ...]:
     """[`classify`][] at each of `velocities` [m/s]: what depends only on the model is
-    evaluated once, the rules on all velocities at once."""
+    evaluated once, the rules on all velocities at once. `figures`: the model's
+    [`model_figures`][], where a compiled solve has already returned them."""
     inputs = inputs or ClassificationInputs()
     velocities = np.atleast_1d(np.asarray(velocities, dtype=float))
-    v_ls, m_p, e, bad_e = (np.asarray(x) for x in _figures(model))
+    v_ls, m_p, e, bad_e = (np.asarray(x) for x in (_figures(model) if figures is None else figures))
     v_ls = float(v_ls)
     rules = _rules(inputs, model.hard, velocities, float(m_p), v_ls)
     basis = {0: "target type", 1: "partial criteria", 2: "criteria"}[rules.votes]

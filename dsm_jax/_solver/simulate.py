@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import _check
 from .._errors import ConfigError, DurationWarning, SolveError
-from .._physics.classify import ClassificationInputs, classify_velocities, warn_if_invalid
+from .._physics.classify import ClassificationInputs, classify_velocities, model_figures, warn_if_invalid
 from .._physics.model import DroneStrikeModel
 from .batch import in_chunks, replace_rows
 from .compile import filter_jit
@@ -281,10 +281,23 @@ def _contact_note(reached: bool, crush_end: float, t_end: float, restitution: fl
     return f"not reached within the simulated time ({t_end * 1e3:.4g} ms): lengthen impact.duration"
 
 
+class _Checks(eqx.Module):
+    """What `simulate` reads of each solve besides the solution, computed in its program."""
+
+    running: jnp.ndarray  # the impact is still going on at ts[-1]
+    succeeded: jnp.ndarray  # diffrax's result is a success and the force finite
+    out_of_steps: jnp.ndarray  # the solve stopped at max_steps
+
+
 def _solve_and_check(model, velocity, ts, uniform: bool):
-    """The solution and whether the impact is still going on at `ts[-1]` (one program)."""
+    """The solution, its [`_Checks`][] and the model's [`model_figures`][] (one program)."""
     sol = solve(model, velocity, ts, uniform=uniform)
-    return sol, still_running(model, sol)
+    checks = _Checks(
+        running=still_running(model, sol),
+        succeeded=diffrax.is_successful(sol.result) & jnp.all(jnp.isfinite(sol.force)),
+        out_of_steps=sol.result == diffrax.RESULTS.max_steps_reached,
+    )
+    return sol, checks, model_figures(model)
 
 
 @functools.cache
@@ -340,15 +353,16 @@ def with_more_steps(model: DroneStrikeModel) -> DroneStrikeModel:
     return dataclasses.replace(model, max_steps=RETRY_STEPS * model.max_steps)
 
 
-def solved_again(model: DroneStrikeModel, result, codes: diffrax.RESULTS, solve_again):
+def solved_again(model: DroneStrikeModel, result, out_of_steps, solve_again):
     """`result` after the second try of its cases whose solve ran out of steps.
 
-    `codes`: the cases' diffrax results (a batch's, or one case's); `solve_again(more, rows)`
-    solves the cases of the mask `rows` on `more`, the model with [`RETRY_STEPS`][] times
-    its `max_steps` (and runs the memory guard for them first). Their results replace
-    those rows of `result` (all of it for one case); without such cases `result` is returned.
+    `out_of_steps`: the mask of those cases (a batch's), or one bool (one case);
+    `solve_again(more, rows)` solves the cases of the mask `rows` on `more`, the model with
+    [`RETRY_STEPS`][] times its `max_steps` (and runs the memory guard for them first).
+    Their results replace those rows of `result` (all of it for one case); without such
+    cases `result` is returned.
     """
-    out_of_steps = np.asarray(codes == diffrax.RESULTS.max_steps_reached)
+    out_of_steps = np.asarray(out_of_steps)
     rows = np.atleast_1d(out_of_steps)
     if not np.any(rows):
         return result
@@ -364,12 +378,13 @@ def step_advice(model: DroneStrikeModel) -> str:
     )
 
 
-def _raise_failures(sol: ImpactSolution, velocities: np.ndarray, name: str, model: DroneStrikeModel) -> None:
-    ok = np.atleast_1d(np.asarray(diffrax.is_successful(sol.result)))
-    finite = np.atleast_1d(np.all(np.isfinite(np.asarray(sol.force)), axis=-1))
-    bad = ~ok | ~finite
+def _raise_failures(
+    sol: ImpactSolution, succeeded, velocities: np.ndarray, name: str, model: DroneStrikeModel
+) -> None:
+    bad = ~np.atleast_1d(np.asarray(succeeded))
     if not np.any(bad):
         return
+    finite = np.atleast_1d(np.all(np.isfinite(np.asarray(sol.force)), axis=-1))
     v = _velocities(np.atleast_1d(velocities)[bad])
     reason = "; ".join(failure_reasons(sol.result, bad))
     if not np.all(np.atleast_1d(finite)[bad]) and not reason:
@@ -421,14 +436,14 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
         samples, where = int(np.size(ts)), f"ts ({np.size(ts)} times): "
     check_memory(model, v.size, samples, chunk=CHUNK, kept=KEPT_ARRAYS, max_memory=max_memory, where=where)
     ts = np.linspace(0.0, duration, samples) if ts is None else _check_times(ts)
-    dtype = model.projectile.length.dtype
+    dtype = np.dtype(model.projectile.length.dtype)
     run = _compiled(v.ndim == 1, is_uniform(ts))
-    jts = jnp.asarray(ts, dtype=dtype)
+    ts_in = np.asarray(ts, dtype=dtype)  # numpy in: jit's own transfer, no eager jnp.asarray
 
     def solved(model, v):
         if v.ndim == 1:
-            return in_chunks(lambda x: run(model, x, jts), jnp.asarray(v, dtype=dtype), CHUNK)
-        return run(model, jnp.asarray(v, dtype=dtype), jts)
+            return in_chunks(lambda x: run(model, x, ts_in), jnp.asarray(v, dtype=dtype), CHUNK)
+        return run(model, np.asarray(v, dtype=dtype), ts_in)
 
     def solve_again(more, rows):
         check_memory(
@@ -437,13 +452,15 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
         return solved(more, v[rows] if v.ndim else v)
 
     first = solved(model, v)
-    sol, running = solved_again(model, first, first[0].result, solve_again)
-    _raise_failures(sol, v, scenario.name, model)
-    classes = classify_velocities(model, scenario.classification, v)
+    sol, checks, figures = solved_again(model, first, first[1].out_of_steps, solve_again)
+    if v.ndim:  # the model's figures, repeated by the vmap: the first case's
+        figures = jax.tree.map(lambda x: x[0], figures)
+    _raise_failures(sol, checks.succeeded, v, scenario.name, model)
+    classes = classify_velocities(model, scenario.classification, v, figures)
     if warn:
         for c in classes:
             warn_if_invalid(c)
-        _warn_truncated(running, v, ts)
+        _warn_truncated(checks.running, v, ts)
     return Prediction(
         velocity=v,
         ts=np.asarray(ts),
