@@ -48,6 +48,7 @@ _SCHEMA = {
         "stacking",
         "stack_hardening",
         "adjoint",
+        "solver",
         "relative_velocity",
         "target_load",
         "smoothing",
@@ -209,7 +210,7 @@ def _model_options(raw: dict) -> dict:
     ):
         if key in raw:
             options[key] = to_si(f"{where}.{key}", raw[key], kind)
-    for key in ("relative_velocity", "target_load", "adjoint", "stacking"):
+    for key in ("relative_velocity", "target_load", "adjoint", "stacking", "solver"):
         if key in raw:
             options[key] = _string(raw, key, where)
     for key in ("rtol", "atol", "pcoeff", "icoeff", "contact_weight"):

@@ -36,6 +36,7 @@ RELATIVE_VELOCITY = ("variable", "constant")
 TARGET_LOAD = ("full", "aim_only")
 ADJOINTS = ("reverse", "checkpoint", "forward")
 STACKING = ("offset", "geometric")
+SOLVERS = ("dopri5", "quadrature")
 #: Weight of the elastic-plastic bodies' states in the error norm: unweighted, the re-contact of
 #: a body pushed back onto the target by the one behind it is mistimed (1 % of peak on the
 #: substitute at 100 m/s, 0.08 % weighted 10x, for about 45 % more steps).
@@ -73,6 +74,10 @@ class DroneStrikeModel(eqx.Module):
       step can straddle it with both embedded solutions wrong alike; weighted 100x the
       steps resolve it: contact times within 0.05 us of the converged solution over
       +-10 % of the presets' velocities (1x: up to 10 us).
+    - `solver`: `"dopri5"` (the ODE in time, every case) or `"quadrature"` (a soft impact
+      with half-sine components only: the crush as quadratures in `s` with the contact
+      thresholds as nodes, MODEL.md section 8; sharp mass steps, no step control, several
+      times faster; `_solver/quadrature.py`).
     - `adjoint`: how the solve is differentiated. `"reverse"` (`jax.grad`, `jacrev`): the
       discrete adjoint of the accepted steps, from their saved states (`_integrate.py`);
       `"checkpoint"`: the same derivative by diffrax's `RecursiveCheckpointAdjoint` (slower,
@@ -95,6 +100,7 @@ class DroneStrikeModel(eqx.Module):
     icoeff: float = eqx.field(static=True, default=1.0)
     contact_weight: float = eqx.field(static=True, default=100.0)
     adjoint: str = eqx.field(static=True, default="reverse")
+    solver: str = eqx.field(static=True, default="dopri5")
 
     def __check_init__(self):
         if self.relative_velocity not in RELATIVE_VELOCITY:
@@ -120,6 +126,25 @@ class DroneStrikeModel(eqx.Module):
         _check.require(self.max_steps >= 16, "model.max_steps", self.max_steps, "must be >= 16")
         if self.adjoint not in ADJOINTS:
             raise ConfigError(f"model.adjoint = {self.adjoint!r}: must be one of {ADJOINTS}")
+        self._check_solver()
+
+    def _check_solver(self):
+        if self.solver not in SOLVERS:
+            raise ConfigError(f"model.solver = {self.solver!r}: must be one of {SOLVERS}")
+        if self.solver != "quadrature":
+            return
+        if self.hard:
+            raise ConfigError(
+                "model.solver = 'quadrature': only for a soft impact (rigid target); a deformable "
+                "target couples the pulses to the motion (MODEL.md section 8): use 'dopri5'"
+            )
+        comp = self.projectile.components
+        if comp.elastic_plastic:
+            name = comp.names[comp.elastic_plastic[0]]
+            raise ConfigError(
+                f"component {name!r}: contact = 'elastic-plastic'; model.solver = 'quadrature' "
+                "needs half-sine components (an elastic-plastic body moves with the motion): use 'dopri5'"
+            )
 
     def _check_stacking(self):
         if self.stacking not in STACKING:
@@ -331,7 +356,7 @@ class DroneStrikeModel(eqx.Module):
         """`m(s) = integral_s^L mu + sum of components not yet hit`, floored [kg]."""
         proj = self.projectile
         st = proj.structure
-        mass = st.mass - st.mass_ahead(s) + jnp.sum(proj.components.mass * (1.0 - hit))
+        mass = st.mass - st.mass_ahead(s) + jnp.sum(proj.components.mass * (1.0 - hit), axis=-1)
         return jnp.maximum(mass, MASS_FLOOR * proj.total_mass)
 
     def _crushing(self, s, v, z, velocity):

@@ -263,7 +263,13 @@ def solve(model: DroneStrikeModel, velocity, ts, *, uniform: bool = False) -> Im
 
     **Returns:** an [`ImpactSolution`][]. Failures are reported in `result` (and as
     non-finite values), not raised: use [`simulate`][dsm_jax.simulate] for checked results.
+    With `model.solver = "quadrature"` the crush is integrated in `s` instead
+    (`_solver/quadrature.py`).
     """
+    if model.solver == "quadrature":
+        from .quadrature import solve_quadrature  # it builds on this module's interpolation
+
+        return solve_quadrature(model, velocity, ts, uniform=uniform)
     dtype = model.projectile.length.dtype
     velocity = jnp.asarray(velocity, dtype=dtype)
     ts = jnp.asarray(ts, dtype=dtype)
