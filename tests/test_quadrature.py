@@ -86,9 +86,10 @@ def test_impulse_with_pulses_is_momentum(solve):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", PRESETS)
 def test_presets_match_sharp_reference(solve, name):
-    """Sharp (smoothing 0): the force within 2e-4 of the reference's peak (measured <= 7e-5), the
-    contact times within 1e-9 s, the contact velocities within 1e-6 relative; at the default
-    smoothing within 1 % of peak (the crush end smoothed in time)."""
+    """Sharp (smoothing 0): the force within 2e-5 of the reference's peak (measured <= 6.4e-6),
+    the contact times within 1e-9 s, the contact velocities within 1e-6 relative; at the
+    default smoothing within 1 % of peak (the crush end smoothed in time). On an evenly spaced
+    grid (`uniform`, the coarse-grid interpolation) and on the general path."""
     scenario = dsm_jax.preset(name)
     model = quadrature(scenario.model)
     sharp = dataclasses.replace(model, smoothing=jnp.zeros_like(model.smoothing))
@@ -97,7 +98,9 @@ def test_presets_match_sharp_reference(solve, name):
     for v in (40.0, 85.0, 150.0):
         ref = sharp_simulate(case, v, ts, rtol=1e-10)
         sol = solve(sharp, jnp.asarray(v), ts)
-        assert max_rel_error(sol.force, ref["force"]) < 2e-4
+        assert max_rel_error(sol.force, ref["force"]) < 2e-5
+        even = dsm_jax.solve(sharp, jnp.asarray(v), ts, uniform=True)
+        assert max_rel_error(even.force, ref["force"]) < 2e-5
         t0, V = np.asarray(ref["t0"]), np.asarray(ref["V"])
         np.testing.assert_array_equal(np.asarray(sol.reached), np.isfinite(t0))
         np.testing.assert_allclose(np.asarray(sol.contact_time), t0, rtol=0, atol=1e-9)

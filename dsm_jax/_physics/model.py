@@ -18,6 +18,8 @@ The ODE is integrated in scaled variables (lengths by `L`, velocities by `v_i`, 
 `L / v_i`) so that one tolerance fits every state and float32 stays usable.
 """
 
+import math
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -41,6 +43,22 @@ SOLVERS = ("dopri5", "quadrature")
 #: a body pushed back onto the target by the one behind it is mistimed (1 % of peak on the
 #: substitute at 100 m/s, 0.08 % weighted 10x, for about 45 % more steps).
 BODY_WEIGHT = 10.0
+
+
+#: Taylor coefficients of `cos(x)` in `x^2`, up to `x^20`: on `|x| <= pi/2` the error is below
+#: `(pi/2)^22 / 22! = 2e-17`.
+_COS_TAYLOR = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(11))
+
+
+def _sin_pi(phase):
+    """`sin(pi phase)` for `phase` in `[0, 1]`, as `cos(pi (phase - 1/2))` by its Taylor
+    polynomial (error < 1e-15): on a CPU, XLA's float64 `sin` costs several times as much, and
+    the pulses are evaluated at every output time."""
+    x2 = (jnp.pi * (phase - 0.5)) ** 2
+    value = jnp.full_like(x2, _COS_TAYLOR[-1])
+    for c in _COS_TAYLOR[-2::-1]:
+        value = c + x2 * value
+    return value
 
 
 class DroneStrikeModel(eqx.Module):
@@ -378,7 +396,7 @@ class DroneStrikeModel(eqx.Module):
         """
         comp = self.projectile.components
         phase = jnp.clip(tau / comp.duration, 0.0, 1.0)
-        return V * jnp.sqrt(comp.stiffness * comp.mass) * jnp.sin(jnp.pi * phase)
+        return V * jnp.sqrt(comp.stiffness * comp.mass) * _sin_pi(phase)
 
     def _unpack(self, state):
         n, b = self.n_components, self.n_bodies

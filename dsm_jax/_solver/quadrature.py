@@ -209,6 +209,19 @@ def _crush(model: DroneStrikeModel, velocity) -> _Crush:
     )
 
 
+def _quintic(y0, y1, d0, d1, e0, e1):
+    """Coefficients in `theta` of the quintic on `[0, 1]` with values `y`, first derivatives
+    `d` and second derivatives `e` at its ends."""
+    return (
+        y0,
+        d0,
+        0.5 * e0,
+        10.0 * (y1 - y0) - 6.0 * d0 - 4.0 * d1 - 1.5 * e0 + 0.5 * e1,
+        15.0 * (y0 - y1) + 8.0 * d0 + 7.0 * d1 + 1.5 * e0 - e1,
+        6.0 * (y1 - y0) - 3.0 * (d0 + d1) - 0.5 * (e0 - e1),
+    )
+
+
 def _interpolate(crush: _Crush, tq, uniform: bool):
     """`s`, `v = ds/dt` and the node interval at the scaled times `tq`: the quintic Hermite
     between nodes (`s`, `v`, `dv/dt` at both ends), frozen at the crush's end after it."""
@@ -221,14 +234,7 @@ def _interpolate(crush: _Crush, tq, uniform: bool):
     y0, y1 = crush.s[:-1], crush.s[1:]
     d0, d1 = h * crush.v[:-1], h * crush.v[1:]
     e0, e1 = h**2 * crush.acceleration[:, 0], h**2 * crush.acceleration[:, 1]
-    coef = (  # of the quintic in theta with these values and derivatives at 0 and 1
-        y0,
-        d0,
-        0.5 * e0,
-        10.0 * (y1 - y0) - 6.0 * d0 - 4.0 * d1 - 1.5 * e0 + 0.5 * e1,
-        15.0 * (y0 - y1) + 8.0 * d0 + 7.0 * d1 + 1.5 * e0 - e1,
-        6.0 * (y1 - y0) - 3.0 * (d0 + d1) - 0.5 * (e0 - e1),
-    )
+    coef = _quintic(y0, y1, d0, d1, e0, e1)
     i = _step_index(jnp.where(valid, crush.t, jnp.inf), valid, count, tq, uniform)
     c = [x[i] for x in coef]
     scale = inverse[i]
@@ -237,6 +243,56 @@ def _interpolate(crush: _Crush, tq, uniform: bool):
     rate = c[1] + theta * (2.0 * c[2] + theta * (3.0 * c[3] + theta * (4.0 * c[4] + theta * 5.0 * c[5])))
     rate = jnp.where((scale > 0) & (tq < crush.t[last]), rate * scale, crush.v[last])
     return position, rate, i
+
+
+#: Most output intervals per interval of the coarse grid of `_on_uniform_grid`.
+REFINEMENT = 8
+
+
+def _refinement(n: int) -> int:
+    """The largest `r <= REFINEMENT` that divides the `n - 1` intervals of an output grid."""
+    return max(r for r in range(1, REFINEMENT + 1) if (n - 1) % r == 0)
+
+
+def _on_uniform_grid(model: DroneStrikeModel, crush: _Crush, tq, velocity):
+    """`s` and `v` on an evenly spaced output grid: the node interpolant on a coarse grid of
+    every `r`-th output time, then on each coarse interval the quintic Hermite of its two ends
+    (`s`, `v`, and `dv/dt` from the loads) evaluated at its `r` output times, a broadcast
+    instead of a search and gathers per output time. Where `dv/dt` jumps inside a coarse
+    interval (a structure bound, a contact, the crush end) the quintic would not follow, so
+    those intervals (and the ones before them, in case the jump sits on their common end)
+    are filled from the node interpolant."""
+    n = tq.shape[0]
+    r = _refinement(n)
+    if r == 1:
+        return _interpolate(crush, tq, True)[:2]
+    m = (n - 1) // r
+    coarse = tq[::r]
+    s_c, v_c, _ = _interpolate(crush, coarse, True)
+    last = crush.count - 1
+    ended = coarse >= crush.t[last]
+    acceleration = jnp.where(ended, 0.0, 0.5 * _loads(model, s_c, velocity)[0])
+    h = coarse[1:] - coarse[:-1]
+    y0, y1, d0, d1 = s_c[:-1], s_c[1:], h * v_c[:-1], h * v_c[1:]
+    e0, e1 = h**2 * acceleration[:-1], h**2 * acceleration[1:]
+    c = [x[:, None] for x in _quintic(y0, y1, d0, d1, e0, e1)]
+    theta = (jnp.arange(r, dtype=tq.dtype) / r)[None, :]
+    position = c[0] + theta * (c[1] + theta * (c[2] + theta * (c[3] + theta * (c[4] + theta * c[5]))))
+    rate = c[1] + theta * (2.0 * c[2] + theta * (3.0 * c[3] + theta * (4.0 * c[4] + theta * 5.0 * c[5])))
+    s = jnp.concatenate([position.ravel(), s_c[-1:]])
+    v = jnp.concatenate([(rate / h[:, None]).ravel(), v_c[-1:]])
+    v = jnp.where(tq >= crush.t[last], crush.v[last], v)
+
+    st = model.projectile.structure
+    jumps = jnp.concatenate([st.lo, st.hi, model.contact_thresholds()]) / model.projectile.length
+    at = jnp.minimum(jnp.searchsorted(crush.s, jnp.clip(jumps, 0.0, 1.0)), last)
+    times = jnp.concatenate([crush.t[at], crush.t[last][None]])
+    spacing = (tq[-1] - tq[0]) / m
+    k = jnp.clip(jnp.floor((times - tq[0]) / spacing).astype(jnp.int32), 0, m - 1)
+    k = jnp.concatenate([k, jnp.maximum(k - 1, 0)])
+    rows = (k[:, None] * r + jnp.arange(r + 1)[None, :]).ravel()
+    s_exact, v_exact, _ = _interpolate(crush, tq[rows], False)
+    return s.at[rows].set(s_exact), v.at[rows].set(v_exact)
 
 
 def _impulse(crush: _Crush, tq):
@@ -293,7 +349,7 @@ def solve_quadrature(model: DroneStrikeModel, velocity, ts, *, uniform: bool = F
         s, v, _ = _interpolate(crush, x, False)
         return force_of(x, s, v)
 
-    s, v, _ = _interpolate(crush, tq, uniform)
+    s, v = _on_uniform_grid(model, crush, tq, velocity) if uniform else _interpolate(crush, tq, False)[:2]
     force = force_of(tq, s, v)
     peak_force, peak_time = _local_max(force_at, ts, jnp.argmax(force))
     ended = tq >= t_end
