@@ -210,3 +210,23 @@ def test_input_file_key(tmp_path):
     bad.write_text(text.replace("[model]", '[model]\nsolver = "euler"', 1))
     with pytest.raises(dsm_jax.ConfigError, match=r"model.solver = 'euler'"):
         dsm_jax.load_config(bad)
+
+
+def test_cli_predict(tmp_path, capsys):
+    """`dsm-jax predict` on a file with `solver = "quadrature"`: the curve, in its units; the
+    same key with a deformable target: exit 2 and the rule, before any solve."""
+    from dsm_jax._cli.main import main
+
+    text = (Path(dsm_jax.__file__).parent / "presets" / "substitute_rigid_k6.toml").read_text()
+    good = tmp_path / "q.toml"
+    good.write_text(text.replace("[model]", '[model]\nsolver = "quadrature"', 1))
+    out = tmp_path / "q.csv"
+    assert main(["predict", str(good), "--out", str(out)]) == 0
+    header = out.read_text().splitlines()[0]
+    assert "force_N" in header
+    plate = (Path(dsm_jax.__file__).parent / "presets" / "substitute_plate_k10.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(plate.replace("[model]", '[model]\nsolver = "quadrature"', 1))
+    assert main(["predict", str(bad), "--out", str(tmp_path / "bad.csv")]) == 2
+    assert "only for a soft impact" in capsys.readouterr().err
+    assert not (tmp_path / "bad.csv").exists()
