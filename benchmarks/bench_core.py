@@ -7,7 +7,7 @@ benchmarks/scipy_baseline.py, the user's alternative written for speed; the shar
 reference of the tests (dsm_reference/sharp.py, general and slower) gives the accuracy.
 Prints Markdown tables; with `--write` replaces them in benchmarks/README.md.
 
-    python -m benchmarks.bench_core [--quick] [--write]
+    python -m benchmarks.bench_core [--quick] [--write] [--quadrature-only]
 """
 
 import argparse
@@ -102,6 +102,51 @@ def throughput(quick: bool) -> str:
         lines.append(
             f"| {label} | {t_base * 1e3:,.2f} ms | {t_one * 1e6:,.0f} µs | {t_base / t_one:,.1f}x "
             f"| {t_batch * 1e6:,.0f} µs | {t_base / t_batch:,.1f}x | {error:.2e} |"
+        )
+    return "\n".join(lines)
+
+
+def quadrature(quick: bool) -> str:
+    """The soft cases with `model.solver = "quadrature"` (MODEL.md 8) against the baseline and
+    the default Dopri5 solve, in this process (best of 4 runs taken in turn)."""
+    n, ones = (1_000 if quick else 10_000), 50
+    v_base = np.linspace(85.0, 150.0, 4 if quick else 10)
+    lines = [
+        f"2,001 output points over each preset's default duration; velocities 85-150 m/s; batch of {n:,}.",
+        "",
+        "| case | scipy baseline | Dopri5 batch, per curve | quadrature one curve | speed-up "
+        "| quadrature batch, per curve | speed-up | max error / peak |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, name in THROUGHPUT.items():
+        scenario = dsm_jax.preset(name)
+        if scenario.model.hard:
+            continue
+        case = case_from_model(scenario.model)
+        ts = np.linspace(0.0, float(dsm_jax.time_grid(scenario)[-1]), 2001)
+        ode = dsm_jax.force_solver(scenario.model, jnp.asarray(ts))
+        quad = dsm_jax.force_solver(dataclasses.replace(scenario.model, solver="quadrature"), jnp.asarray(ts))
+        vs = jnp.linspace(85.0, 150.0, n)
+        jax.block_until_ready((ode(vs), quad(vs), quad(101.0)))
+        error = max(
+            max_rel_error(quad(v), sharp_simulate(case, v, ts, rtol=1e-10)["force"])
+            for v in (85.0, 107.4, 150.0)
+        )
+        timed = best_interleaved(
+            {
+                "base": lambda case=case, ts=ts: [scipy_force(case, v, ts) for v in v_base],
+                "ode": lambda ode=ode, vs=vs: ode(vs),
+                "one": lambda quad=quad: [quad(101.0) for _ in range(ones)],
+                "batch": lambda quad=quad, vs=vs: quad(vs),
+            },
+            4,
+        )
+        t_base, t_ode = timed["base"] / v_base.size, timed["ode"] / n
+        t_one, t_batch = timed["one"] / ones, timed["batch"] / n
+        lines.append(
+            f"| {label} | {t_base * 1e3:,.2f} ms | {t_ode * 1e6:,.0f} µs ({t_base / t_ode:,.1f}x) "
+            f"| {t_one * 1e6:,.0f} µs | {t_base / t_one:,.1f}x | {t_batch * 1e6:,.0f} µs "
+            f"| {t_base / t_batch:,.1f}x | {error:.2e} |"
         )
     return "\n".join(lines)
 
@@ -201,7 +246,21 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="smaller batches (smoke run)")
     parser.add_argument("--write", action="store_true", help="write the table into benchmarks/README.md")
+    parser.add_argument(
+        "--quadrature-only", action="store_true", help='only the table of model.solver = "quadrature"'
+    )
     args = parser.parse_args()
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}"
+    quadrature_table = f"Machine: {machine}; jax {jax.__version__}; float64.\n\n" + quadrature(args.quick)
+    print(quadrature_table)
+    if args.write:
+        write_section(
+            "core-quadrature",
+            quadrature_table,
+            'Soft impacts by quadrature (`model.solver = "quadrature"`; `python -m benchmarks.bench_core --write`)',
+        )
+    if args.quadrature_only:
+        return
     sizes = [1, 100, 1000] if args.quick else [1, 1000, 10000]
 
     model = dsm_jax.load_config(EXAMPLE).model
@@ -305,7 +364,6 @@ def main():
         for adjoint in programs
     }
 
-    machine = f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}"
     lines = [
         f"Machine: {machine}; jax {jax.__version__} on {jax.devices()[0].platform}; "
         f"float64; substitute structure, {TS.size} output points.",

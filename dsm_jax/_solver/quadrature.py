@@ -5,16 +5,16 @@ On a rigid target the half-sine pulses do not act on the motion, which is then
 a known `s` (the structure's piece bounds and each component's contact threshold
 `a_i - dplas_i`), so these become nodes of a fixed grid in `s`: the mass steps need no
 smoothing, and the solve is a fixed, loop-free sequence of array operations, the same for
-every velocity. On each grid interval `[a, a + h]`, `v^2` is the Gauss-Legendre
-collocation polynomial of its slope (5 points: exact for a slope of degree 4), and `t` and the impulse
-`J = integral (P_c + mu v^2) dt` its quadratures. Where the rear part stops (`v^2` reaches 0
-inside an interval), the stop `s*` is the root of that polynomial, and `dt/ds` has an
-integrable `1 / sqrt(s* - s)` singularity, removed by `s = s* - (s* - a) sigma^2`.
+every velocity. On each grid interval, `v^2` is the Gauss-Legendre collocation polynomial of
+its slope, and `t` and the impulse `J = integral (P_c + mu v^2) dt` are its quadratures.
+Where the rear part stops (`v^2` reaches 0 inside an interval), the stop `s*` is the root of
+that polynomial, and `dt/ds` has an integrable `1 / sqrt(s* - s)` singularity: `t` and `J`
+are then integrated in `u = sqrt(s* - s)`, in which their integrands are smooth.
 
-The output grid is then filled by quintic Hermite interpolation of `s(t)` between the nodes
-(`v` and `dv/dt` there); the contact times and velocities are the nodes' `t` and `v` at the thresholds.
-What still needs smoothing lives in time: the end of the crush (`smooth_step` over
-`smoothing L / v_i` around it). The pulses are closed-form functions of `t - t0_i`.
+The output grid is filled by quintic Hermite interpolation of `s(t)` between the nodes (`v`
+and `dv/dt` there); the contact times and velocities are the nodes' `t` and `v` at the
+thresholds. What still needs smoothing lives in time: the end of the crush (`smooth_step`
+over `smoothing L / v_i` around it). The pulses are closed-form functions of `t - t0_i`.
 
 All quantities are scaled as in the ODE solver: lengths by `L`, velocities by `v_i`, times by
 `L / v_i`.
@@ -39,8 +39,7 @@ NODES = 96
 #: follows; on intervals halving towards `L` it is smooth again.
 GRADED = 20
 
-#: Gauss-Legendre points and weights on [0, 1]: 5 points keep `t` within 1e-7 relative where
-#: `1 / v` steepens before a stop (3 points: 1e-4, which bends the interpolated `v`).
+#: Gauss-Legendre points per interval (collocation of order 10); the weights and points on [0, 1].
 POINTS = 5
 _C, _B = (x / 2.0 for x in np.polynomial.legendre.leggauss(POINTS))
 _C = _C + 0.5
@@ -127,9 +126,9 @@ class _Crush(NamedTuple):
     """The crush on the node grid (scaled): `s`, `t`, `v`, `J` at each node; `count` nodes hold
     it (the last is its end: the stop or `L`); per node interval the acceleration `dv/dt` at
     its two ends (one-sided: it jumps at the structure's bounds and the contacts); per grid
-    interval its start `a`, length `h` and the `J` integrand at its Gauss points; the interval
-    `k` holding the stop (the number of intervals if none), its `s*` and the `J` integrand at
-    its points `sigma`."""
+    interval its start `a`, length `h` and the `J` integrand at its Gauss points (in `s`, or
+    in `u` where the rear part `stopped`); the interval `k` holding the stop (the number of
+    intervals if none) and the stop `s*` (1 if none)."""
 
     s: jnp.ndarray
     t: jnp.ndarray
