@@ -254,44 +254,44 @@ def _refinement(n: int) -> int:
 
 
 def _on_uniform_grid(model: DroneStrikeModel, crush: _Crush, tq, velocity):
-    """`s` and `v` on an evenly spaced output grid: the node interpolant on a coarse grid of
-    every `r`-th output time, then on each coarse interval the quintic Hermite of its two ends
-    (`s`, `v`, and `dv/dt` from the loads) evaluated at its `r` output times, a broadcast
-    instead of a search and gathers per output time. Where `dv/dt` jumps inside a coarse
-    interval (a structure bound, a contact, the crush end) the quintic would not follow, so
-    those intervals (and the ones before them, in case the jump sits on their common end)
-    are filled from the node interpolant."""
+    """`s` and `v` on an evenly spaced output grid, as blocks `(m, r)` of the first `n - 1`
+    output times and the last one.
+
+    The node interpolant gives `s`, `v` (and the loads `dv/dt`) at every `r`-th output time;
+    on each of these `m` coarse intervals the quintic Hermite of its two ends is evaluated at
+    its `r` output times, a broadcast instead of a search and gathers per output time. Where
+    `dv/dt` jumps inside a coarse interval (a structure bound, a contact, the crush end) the
+    quintic would not follow, so those intervals (and the ones before them, in case the jump
+    sits on their common end) are filled from the node interpolant. The blocks stay 2-D: in
+    a batch, flattening each of them costs as much as computing it.
+    """
     n = tq.shape[0]
     r = _refinement(n)
-    if r == 1:
-        return _interpolate(crush, tq, True)[:2]
     m = (n - 1) // r
     coarse = tq[::r]
     s_c, v_c, _ = _interpolate(crush, coarse, True)
     last = crush.count - 1
-    ended = coarse >= crush.t[last]
-    acceleration = jnp.where(ended, 0.0, 0.5 * _loads(model, s_c, velocity)[0])
-    h = coarse[1:] - coarse[:-1]
-    y0, y1, d0, d1 = s_c[:-1], s_c[1:], h * v_c[:-1], h * v_c[1:]
-    e0, e1 = h**2 * acceleration[:-1], h**2 * acceleration[1:]
-    c = [x[:, None] for x in _quintic(y0, y1, d0, d1, e0, e1)]
+    acceleration = jnp.where(coarse >= crush.t[last], 0.0, 0.5 * _loads(model, s_c, velocity)[0])
+    h = (coarse[1:] - coarse[:-1])[:, None]
+    y0, y1, d0, d1 = s_c[:-1, None], s_c[1:, None], h * v_c[:-1, None], h * v_c[1:, None]
+    e0, e1 = h**2 * acceleration[:-1, None], h**2 * acceleration[1:, None]
+    c = _quintic(y0, y1, d0, d1, e0, e1)
     theta = (jnp.arange(r, dtype=tq.dtype) / r)[None, :]
-    position = c[0] + theta * (c[1] + theta * (c[2] + theta * (c[3] + theta * (c[4] + theta * c[5]))))
-    rate = c[1] + theta * (2.0 * c[2] + theta * (3.0 * c[3] + theta * (4.0 * c[4] + theta * 5.0 * c[5])))
-    s = jnp.concatenate([position.ravel(), s_c[-1:]])
-    v = jnp.concatenate([(rate / h[:, None]).ravel(), v_c[-1:]])
-    v = jnp.where(tq >= crush.t[last], crush.v[last], v)
+    s = c[0] + theta * (c[1] + theta * (c[2] + theta * (c[3] + theta * (c[4] + theta * c[5]))))
+    v = c[1] + theta * (2.0 * c[2] + theta * (3.0 * c[3] + theta * (4.0 * c[4] + theta * 5.0 * c[5])))
+    blocks = tq[:-1].reshape(m, r)
+    v = jnp.where(blocks >= crush.t[last], crush.v[last], v / h)
 
     st = model.projectile.structure
     jumps = jnp.concatenate([st.lo, st.hi, model.contact_thresholds()]) / model.projectile.length
     at = jnp.minimum(jnp.searchsorted(crush.s, jnp.clip(jumps, 0.0, 1.0)), last)
     times = jnp.concatenate([crush.t[at], crush.t[last][None]])
-    spacing = (tq[-1] - tq[0]) / m
-    k = jnp.clip(jnp.floor((times - tq[0]) / spacing).astype(jnp.int32), 0, m - 1)
+    k = jnp.clip(jnp.floor((times - tq[0]) / (tq[-1] - tq[0]) * m).astype(jnp.int32), 0, m - 1)
     k = jnp.concatenate([k, jnp.maximum(k - 1, 0)])
-    rows = (k[:, None] * r + jnp.arange(r + 1)[None, :]).ravel()
-    s_exact, v_exact, _ = _interpolate(crush, tq[rows], False)
-    return s.at[rows].set(s_exact), v.at[rows].set(v_exact)
+    s_exact, v_exact, _ = _interpolate(crush, blocks[k].ravel(), False)
+    s = s.at[k].set(s_exact.reshape(k.shape[0], r))
+    v = v.at[k].set(v_exact.reshape(k.shape[0], r))
+    return (s, v), (s_c[-1:], jnp.where(tq[-1] >= crush.t[last], crush.v[last], v_c[-1:]))
 
 
 def _impulse(crush: _Crush, tq):
@@ -336,11 +336,10 @@ def solve_quadrature(model: DroneStrikeModel, velocity, ts, *, uniform: bool = F
     force_scale = proj.total_mass * velocity**2 / length
 
     def force_of(x, s, v):
-        """Normal force [N] at the scaled times `x` and states `s`, `v`."""
+        """Normal force [N] at the scaled times `x` and states `s`, `v` (arrays of one shape)."""
         _, burst, mu = _loads(model, jnp.minimum(s, inner), velocity)
         crushing = 1.0 - smooth_step(x - t_end, model.smoothing)
-        tau = jnp.maximum(x[:, None] - t0, 0.0) * time
-        pulses = jnp.sum(jax.vmap(model.pulses, in_axes=(0, None))(tau, V), axis=1)
+        pulses = jnp.sum(model.pulses(jnp.maximum(x[..., None] - t0, 0.0) * time, V), axis=-1)
         return f * ((burst + mu * v**2) * crushing * force_scale + pulses)
 
     def force_at(t):
@@ -348,8 +347,14 @@ def solve_quadrature(model: DroneStrikeModel, velocity, ts, *, uniform: bool = F
         s, v, _ = _interpolate(crush, x, False)
         return force_of(x, s, v)
 
-    s, v = _on_uniform_grid(model, crush, tq, velocity) if uniform else _interpolate(crush, tq, False)[:2]
-    force = force_of(tq, s, v)
+    if uniform:
+        blocks, ends = _on_uniform_grid(model, crush, tq, velocity)
+        x = tq[:-1].reshape(blocks[0].shape)
+        force = jnp.concatenate([force_of(x, *blocks).ravel(), force_of(tq[-1:], *ends)])
+        s, v = (jnp.concatenate([b.ravel(), e]) for b, e in zip(blocks, ends, strict=True))
+    else:
+        s, v, _ = _interpolate(crush, tq, False)
+        force = force_of(tq, s, v)
     peak_force, peak_time = _local_max(force_at, ts, jnp.argmax(force))
     ended = tq >= t_end
     j_ends = _impulse(crush, tq[jnp.asarray([0, -1])])

@@ -442,7 +442,9 @@ def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, ch
     `jax.jit`'s dispatch. Build a new solver for another model (or use [`solve`][], which
     takes the model as an argument, for gradients and sweeps over model inputs).
     `velocity` [m/s] is a scalar or an array of shape `(n,)` (`vmap`ped in chunks of
-    `chunk`); the result is the force [N] on `ts`, NaN where a solve failed: use
+    `chunk`); the result is the force [N] on `ts` (for an array of velocities a NumPy array
+    `(n, len(ts))`: the chunks are joined on the host, which on a CPU costs a fifth of what
+    joining them as a JAX array does), NaN where a solve failed: use
     [`simulate`][dsm_jax.simulate] for checked results.
     """
     ts = jnp.asarray(ts, dtype=model.projectile.length.dtype)
@@ -459,7 +461,7 @@ def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, ch
 
     def run(velocity):
         if np.ndim(velocity) == 1:
-            return in_chunks(batch, jnp.asarray(velocity, dtype=ts.dtype), chunk)
+            return in_chunks(batch, jnp.asarray(velocity, dtype=ts.dtype), chunk, host=True)
         # One curve: straight to the compiled solve (`solve` casts inside it); a cast out
         # here would be a dispatch of its own, a fifth of the time of the solve.
         return single(velocity)
