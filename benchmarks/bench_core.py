@@ -67,18 +67,34 @@ def scipy_per_curve(solve, case, ts, velocities, repeats=3):
     return min(times)
 
 
+def _cases_sizes(quick: bool):
+    """Batch size, single calls timed, and the baseline's velocities of the tables by case."""
+    return (1_000 if quick else 10_000), 50, np.linspace(85.0, 150.0, 4 if quick else 10)
+
+
+def _cases_head(n: int, *columns: str) -> list[str]:
+    """The opening lines of a table by case (the case column first)."""
+    return [
+        f"2,001 output points over each preset's default duration; velocities 85-150 m/s; batch of {n:,}.",
+        "",
+        "| case | " + " | ".join(columns) + " |",
+        "|---|" + "---:|" * len(columns),
+    ]
+
+
 def throughput(quick: bool) -> str:
     """Soft, hard and quadcopter cases against the scipy baseline: one curve and a batch, each
     the best of 4 runs taken in turn with the baseline's (blocks of 10 curves and of 50 calls)."""
-    n, ones = (1_000 if quick else 10_000), 50
-    v_base = np.linspace(85.0, 150.0, 4 if quick else 10)
-    lines = [
-        f"2,001 output points over each preset's default duration; velocities 85-150 m/s; batch of {n:,}.",
-        "",
-        "| case | scipy baseline | dsm-jax one curve | speed-up | dsm-jax batch, per curve | speed-up "
-        "| max error / peak |",
-        "|---|---:|---:|---:|---:|---:|---:|",
-    ]
+    n, ones, v_base = _cases_sizes(quick)
+    lines = _cases_head(
+        n,
+        "scipy baseline",
+        "dsm-jax one curve",
+        "speed-up",
+        "dsm-jax batch, per curve",
+        "speed-up",
+        "max error / peak",
+    )
     for label, name in THROUGHPUT.items():
         scenario = dsm_jax.preset(name)
         case = case_from_model(scenario.model)
@@ -109,15 +125,17 @@ def throughput(quick: bool) -> str:
 def quadrature(quick: bool) -> str:
     """The soft cases with `model.solver = "quadrature"` (MODEL.md 8) against the baseline and
     the default Dopri5 solve, in this process (best of 4 runs taken in turn)."""
-    n, ones = (1_000 if quick else 10_000), 50
-    v_base = np.linspace(85.0, 150.0, 4 if quick else 10)
-    lines = [
-        f"2,001 output points over each preset's default duration; velocities 85-150 m/s; batch of {n:,}.",
-        "",
-        "| case | scipy baseline | Dopri5 batch, per curve | quadrature one curve | speed-up "
-        "| quadrature batch, per curve | speed-up | max error / peak |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
-    ]
+    n, ones, v_base = _cases_sizes(quick)
+    lines = _cases_head(
+        n,
+        "scipy baseline",
+        "Dopri5 batch, per curve",
+        "quadrature one curve",
+        "speed-up",
+        "quadrature batch, per curve",
+        "speed-up",
+        "max error / peak",
+    )
     for label, name in THROUGHPUT.items():
         scenario = dsm_jax.preset(name)
         if scenario.model.hard:
