@@ -230,3 +230,21 @@ def test_cli_predict(tmp_path, capsys):
     assert main(["predict", str(bad), "--out", str(tmp_path / "bad.csv")]) == 2
     assert "only for a soft impact" in capsys.readouterr().err
     assert not (tmp_path / "bad.csv").exists()
+
+
+@pytest.mark.slow
+def test_float32(solve):
+    """`dsm_jax.astype(model, float32)`: within 1 % of the float64 peak, contact times within
+    1e-3 t_f (the documented float32 path)."""
+    model = quadrature(substitute_model())
+    ts = np.linspace(0.0, 1.6e-3, 3201)
+    ref = solve(model, jnp.asarray(K6_VELOCITY), ts)
+    m32 = dsm_jax.astype(model, jnp.float32)
+    sol = solve(m32, jnp.asarray(K6_VELOCITY, dtype=jnp.float32), jnp.asarray(ts, dtype=jnp.float32))
+    assert sol.force.dtype == jnp.float32
+    force = np.asarray(sol.force, dtype=float)
+    assert np.all(np.isfinite(force)) and max_rel_error(force, ref.force) < 0.01
+    tf = float(model.projectile.components.duration[0])
+    np.testing.assert_allclose(
+        np.asarray(sol.contact_time, dtype=float), np.asarray(ref.contact_time), rtol=0, atol=1e-3 * tf
+    )
