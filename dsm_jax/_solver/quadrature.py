@@ -58,8 +58,6 @@ def _lagrange():
 
 
 _LB, _L = _lagrange()
-#: The collocation matrix: `_A[i, j] = L_j(_C[i])`.
-_A = np.array([[np.polynomial.polynomial.polyval(c, _L[j]) for j in range(POINTS)] for c in _C])
 
 
 def _horner(theta, coef):
