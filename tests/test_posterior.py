@@ -215,8 +215,7 @@ def test_plots_of_draws_without_spread(tmp_path, stuck):
         assert path.stat().st_size > 0
 
 
-@pytest.mark.slow
-@pytest.mark.campaign  # 20 NUTS runs: 7-12 min on 2 cores
+@pytest.mark.slow  # 20 NUTS runs on one compiled sampler: about 2 min on 2 cores
 def test_interval_coverage_over_repeated_noisy_curves(tmp_path):
     """90 % intervals of k_e and t_f cover the truth in at least 16 of 20 curves with known noise."""
     import jax.numpy as jnp
