@@ -3,8 +3,9 @@
 Two problems, both with AR(1) noise and NUTS warm-started at the Adam + Levenberg-Marquardt
 optimum:
 
-- `half-sine` (the paper's model): `k_e`, `t_f`, `x_plas` and `burst_scale` of the
-  substitute structure (reference_curves/substitute.toml) on `ss_rigid_v100.csv`;
+- `half-sine` (the paper's model): `k_e` and `t_f` of each motor of the substitute structure
+  (reference_curves/substitute.toml) on `ss_rigid_v100.csv`, solved by `--solver`
+  (`[model] solver`; default `quadrature`, the soft-impact route of MODEL.md section 8);
 - `contact-law`: the elastic-plastic law of the single motor (`stiffness`, `yield_force`,
   `hardening`, `hardening_exponent`; calibration/models/motor_elastic_plastic.toml) on
   `motor_rigid_v100.csv`.
@@ -14,7 +15,9 @@ and the posterior (compile + warmup + draws per chain + summaries); the optimise
 baseline of the ratio. Prints a Markdown table; `--write` puts it into benchmarks/README.md
 (one section per problem).
 
-    python -m benchmarks.bench_posterior [--problem half-sine|contact-law] [--write]
+    python -m benchmarks.bench_posterior [--problem half-sine|contact-law] [--solver dopri5|quadrature] [--write]
+
+`--write` records the half-sine problem only with the default solver.
 """
 
 import argparse
@@ -23,6 +26,7 @@ import os
 import platform
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 from benchmarks.readme_section import write_section
@@ -31,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CURVE = """
 [study]
-config = "{root}/{config}"
+config = "{config}"
 [[study.curve]]
 file = "{root}/reference_curves/{curve}"
 velocity = "100 m/s"
@@ -85,6 +89,18 @@ predict_velocities = ["80 m/s", "150 m/s"]
 """
 
 
+def with_solver(config: Path, solver: str, folder: Path) -> Path:
+    """`config`, or a copy of it in `folder` with `[model] solver = solver`."""
+    if solver == "dopri5":
+        return config
+    lines = config.read_text(encoding="utf-8").splitlines()
+    at = lines.index("[model]") + 1
+    copy = folder / config.name
+    copy.write_text("\n".join(lines[:at] + [f'solver = "{solver}"'] + lines[at:]) + "\n", encoding="utf-8")
+    assert tomllib.loads(copy.read_text(encoding="utf-8"))["model"]["solver"] == solver
+    return copy
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="write the table into benchmarks/README.md")
@@ -92,7 +108,12 @@ def main() -> None:
     ap.add_argument("--chains", type=int, default=4)
     ap.add_argument("--draws", type=int, default=1000)
     ap.add_argument("--warmup", type=int, default=1000)
+    ap.add_argument("--solver", choices=["dopri5", "quadrature"], default=None,
+                    help="[model] solver of the half-sine problem (default quadrature)")  # fmt: skip
     args = ap.parse_args()
+    if args.problem == "contact-law" and args.solver == "quadrature":
+        ap.error("--solver quadrature: the contact-law problem needs dopri5 (elastic-plastic bodies)")
+    solver = args.solver or ("quadrature" if args.problem == "half-sine" else "dopri5")
     t0 = time.perf_counter()
     import warnings
 
@@ -102,8 +123,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "study.toml"
         problem = PROBLEMS[args.problem]
+        config = with_solver(ROOT / problem["config"], solver, Path(tmp))
         fit = FIT.format(chains=args.chains, draws=args.draws, warmup=args.warmup)
-        path.write_text(CURVE.format(root=ROOT.as_posix(), **problem) + problem["parameters"] + fit)
+        path.write_text(
+            CURVE.format(root=ROOT.as_posix(), config=config.as_posix(), curve=problem["curve"])
+            + problem["parameters"]
+            + fit
+        )
         t1 = time.perf_counter()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -117,7 +143,7 @@ def main() -> None:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = [
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, {datetime.date.today()}, load average {load:.1f} at the end. "
-        f"{problem['label']}, AR(1) noise, "
+        f'{problem["label"]}, `solver = "{solver}"`, AR(1) noise, '
         f"{args.chains} chains x {args.draws} draws after {args.warmup} warmup steps each.",
         "",
         "| step | wall | ratio to the optimiser |",
@@ -141,7 +167,7 @@ def main() -> None:
         lines += ["", "Warnings: " + "; ".join(result.warnings)]
     table = "\n".join(lines)
     print(table)
-    if args.write:
+    if args.write and (args.problem, solver) in (("half-sine", "quadrature"), ("contact-law", "dopri5")):
         write_section(
             f"posterior-{args.problem}",
             table,
