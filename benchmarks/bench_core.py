@@ -166,7 +166,61 @@ def quadrature(quick: bool) -> str:
             f"| {t_one * 1e6:,.0f} µs | {t_base / t_one:,.1f}x | {t_batch * 1e6:,.0f} µs "
             f"| {t_base / t_batch:,.1f}x | {error:.2e} |"
         )
-    return "\n".join(lines)
+    return "\n".join(lines + ["", *quadrature_gradient(quick)])
+
+
+def chosen(m):
+    """The inputs of the gradient tables: (k_e, t_f) of every component, x_plas, burst scale."""
+    return (
+        m.projectile.components.stiffness,
+        m.projectile.components.duration,
+        m.x_plas,
+        m.projectile.structure.burst_scale,
+    )
+
+
+def quadrature_gradient(quick: bool) -> list[str]:
+    """The core table's gradient (its curve functional w.r.t. k_e, t_f, x_plas and the burst
+    scale, reverse mode) with each solver, against its own forward functional."""
+    model = dsm_jax.load_config(EXAMPLE).model
+    ts = jnp.asarray(TS)
+    weights = jnp.asarray(np.sin(np.linspace(0, np.pi, TS.size)))
+    params = chosen(model)
+    v_batch = jnp.linspace(85.0, 150.0, 64 if quick else 256)
+    jit = functools.partial(jax.jit, compiler_options=dsm_jax.compiler_options())
+    single, batched = {}, {}
+    for solver in ("dopri5", "quadrature"):
+        arrays, static = eqx.partition(dataclasses.replace(model, solver=solver), eqx.is_array)
+
+        def functional(params, v, arrays=arrays, static=static):
+            m = eqx.tree_at(chosen, eqx.combine(arrays, static), params)
+            return jnp.sum(dsm_jax.solve(m, v, ts, uniform=True).force * weights)
+
+        for kind, fn in (("forward", functional), ("gradient", jax.grad(functional))):
+            one, many = jit(fn), jit(jax.vmap(fn, in_axes=(None, 0)))
+            jax.block_until_ready((one(params, 101.0), many(params, v_batch)))
+            single[solver, kind] = lambda one=one: one(params, 101.0)
+            batched[solver, kind, "batch"] = lambda many=many: many(params, v_batch)
+    timed = best_interleaved(single, 200) | {
+        k: t / v_batch.size for k, t in best_interleaved(batched, 5).items()
+    }
+    lines = [
+        "Gradient of the core table's curve functional (the substitute structure, the force "
+        "weighted by a half-sine window) w.r.t. (k_e, t_f) of both motors, x_plas and the burst "
+        f"scale, reverse mode, against the forward functional; one curve at 101 m/s, and per curve "
+        f"in a batch of {v_batch.size} velocities (`vmap`):",
+        "",
+        "| solver | forward, one curve | gradient | ratio | forward, in the batch | gradient | ratio |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for solver in ("dopri5", "quadrature"):
+        f1, g1 = timed[solver, "forward"], timed[solver, "gradient"]
+        fb, gb = timed[solver, "forward", "batch"], timed[solver, "gradient", "batch"]
+        lines.append(
+            f"| {solver} | {f1 * 1e3:.3f} ms | {g1 * 1e3:.3f} ms | {g1 / f1:.2f}x "
+            f"| {fb * 1e6:.0f} µs | {gb * 1e6:.0f} µs | {gb / fb:.2f}x |"
+        )
+    return lines
 
 
 def contact_law(quick: bool) -> str:
@@ -328,12 +382,6 @@ def main():
 
     # --- gradient of a curve functional against the forward functional -------------------
     weights = jnp.asarray(np.sin(np.linspace(0, np.pi, TS.size)))
-    chosen = lambda m: (  # noqa: E731
-        m.projectile.components.stiffness,
-        m.projectile.components.duration,
-        m.x_plas,
-        m.projectile.structure.burst_scale,
-    )
     params = chosen(model)
     v_grad = jnp.asarray(101.0)
     v_batch = jnp.linspace(85.0, 150.0, 64 if args.quick else 256)
