@@ -17,7 +17,7 @@ baseline of the ratio. Prints a Markdown table; `--write` puts it into benchmark
 
     python -m benchmarks.bench_posterior [--problem half-sine|contact-law] [--solver dopri5|quadrature] [--write]
 
-`--write` records the half-sine problem only with the default solver.
+`--write` records each problem with its default solver only.
 """
 
 import argparse
@@ -111,9 +111,12 @@ def main() -> None:
     ap.add_argument("--solver", choices=["dopri5", "quadrature"], default=None,
                     help="[model] solver of the half-sine problem (default quadrature)")  # fmt: skip
     args = ap.parse_args()
-    if args.problem == "contact-law" and args.solver == "quadrature":
+    default = "quadrature" if args.problem == "half-sine" else "dopri5"
+    solver = args.solver or default
+    if args.problem == "contact-law" and solver == "quadrature":
         ap.error("--solver quadrature: the contact-law problem needs dopri5 (elastic-plastic bodies)")
-    solver = args.solver or ("quadrature" if args.problem == "half-sine" else "dopri5")
+    if args.write and solver != default:
+        ap.error(f"--write records the default solver of --problem {args.problem} only ({default})")
     t0 = time.perf_counter()
     import warnings
 
@@ -167,7 +170,7 @@ def main() -> None:
         lines += ["", "Warnings: " + "; ".join(result.warnings)]
     table = "\n".join(lines)
     print(table)
-    if args.write and (args.problem, solver) in (("half-sine", "quadrature"), ("contact-law", "dopri5")):
+    if args.write:
         write_section(
             f"posterior-{args.problem}",
             table,
