@@ -40,14 +40,14 @@ def test_chunk_size_does_not_change_results(scenario):
     )
     v = np.linspace(85.0, 150.0, 7)
     whole = dsm_jax.simulate(scenario, velocity=v, warn=False)  # 85 m/s outlasts 1.5 ms: not the point
-    import dsm_jax._solver.simulate as sc_module
+    import dsm_jax._solver.batch as batch_module
 
-    old = sc_module.CHUNK
+    old = dict(batch_module.CPU_CHUNKS)
     try:
-        sc_module.CHUNK = 3  # 7 velocities: chunks of 3, 3 and 1 padded to 3
+        batch_module.CPU_CHUNKS["dopri5"] = 3  # 7 velocities: chunks of 3, 3 and 1 padded to 3
         chunked = dsm_jax.simulate(scenario, velocity=v, warn=False)
     finally:
-        sc_module.CHUNK = old
+        batch_module.CPU_CHUNKS.update(old)
     np.testing.assert_allclose(chunked.force, whole.force, rtol=0, atol=1e-8 * np.max(whole.force))
     np.testing.assert_allclose(chunked.contact_time, whole.contact_time, rtol=1e-9)
     assert chunked.force.shape == (7, whole.ts.size)

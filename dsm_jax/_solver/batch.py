@@ -10,6 +10,24 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+#: Curves per compiled call of a batch of force curves ([`force_solver`][dsm_jax.force_solver],
+#: [`simulate`][dsm_jax.simulate]) on a CPU, by `model.solver`. A chunk whose working arrays
+#: stay in the processor's cache runs faster per curve than a long one: on the 2-core VM of
+#: benchmarks/README.md (2 MiB L2 a core, 32 MiB L3), 2,001 output points, the substitute
+#: structure took 102-108 us a curve in chunks of 64-128 against 157-172 us in chunks of 1,024
+#: (Dopri5; on the plate 219-244 against 304-306 us), the quadrature 40-46 against 55-60 us
+#: in chunks of 128. Other devices keep [`DEVICE_CHUNK`][].
+CPU_CHUNKS = {"dopri5": 64, "quadrature": 128}
+#: Curves per compiled call on an accelerator, which needs wide batches to fill.
+DEVICE_CHUNK = 1024
+
+
+def curve_chunk(model) -> int:
+    """The default chunk of a batch of force curves of `model` on the default device."""
+    if jax.default_backend() == "cpu":
+        return CPU_CHUNKS[model.solver]
+    return DEVICE_CHUNK
+
 
 def in_chunks(fn, xs, chunk: int, *, ragged: bool = True, sharding=None, host: bool = False, on_chunk=None):
     """`fn` (vmapped over the leading axis) applied to `xs` chunk by chunk.

@@ -17,13 +17,11 @@ from .. import _check
 from .._errors import ConfigError, DurationWarning, SolveError
 from .._physics.classify import ClassificationInputs, classify_velocities, model_figures, warn_if_invalid
 from .._physics.model import DroneStrikeModel
-from .batch import in_chunks, replace_rows
+from .batch import curve_chunk, in_chunks, replace_rows
 from .compile import filter_jit
 from .solve import ImpactSolution, is_uniform, solve, still_running
 from .summary import OUTPUT_FIELDS
 
-#: Velocities solved per compiled call in a batch (bounds memory; one program for any n).
-CHUNK = 1024
 #: Arrays on the output grid kept per case in a [`Prediction`][]: force, s, v, y.
 KEPT_ARRAYS = 4
 #: Float64 words of working memory per output time and case while solving: the
@@ -434,7 +432,8 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
         where = f"impact.samples = {samples}: " if scenario.samples else "the time grid: "
     else:
         samples, where = int(np.size(ts)), f"ts ({np.size(ts)} times): "
-    check_memory(model, v.size, samples, chunk=CHUNK, kept=KEPT_ARRAYS, max_memory=max_memory, where=where)
+    chunk = curve_chunk(model)  # velocities per compiled call: bounds memory, one program for any n
+    check_memory(model, v.size, samples, chunk=chunk, kept=KEPT_ARRAYS, max_memory=max_memory, where=where)
     ts = np.linspace(0.0, duration, samples) if ts is None else _check_times(ts)
     dtype = np.dtype(model.projectile.length.dtype)
     run = _compiled(v.ndim == 1, is_uniform(ts))
@@ -442,12 +441,12 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
 
     def solved(model, v):
         if v.ndim == 1:
-            return in_chunks(lambda x: run(model, x, ts_in), jnp.asarray(v, dtype=dtype), CHUNK)
+            return in_chunks(lambda x: run(model, x, ts_in), jnp.asarray(v, dtype=dtype), chunk)
         return run(model, np.asarray(v, dtype=dtype), ts_in)
 
     def solve_again(more, rows):
         check_memory(
-            more, int(rows.sum()), samples, chunk=CHUNK, kept=KEPT_ARRAYS, max_memory=max_memory, where=where
+            more, int(rows.sum()), samples, chunk=chunk, kept=KEPT_ARRAYS, max_memory=max_memory, where=where
         )
         return solved(more, v[rows] if v.ndim else v)
 

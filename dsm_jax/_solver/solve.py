@@ -13,7 +13,7 @@ import numpy as np
 
 from .._physics import contact
 from .._physics.model import DroneStrikeModel
-from .batch import in_chunks
+from .batch import curve_chunk, in_chunks
 from .compile import jit
 from .integrate import integrate
 
@@ -434,7 +434,7 @@ def is_uniform(ts: np.ndarray) -> bool:
     return bool(np.all(np.abs(steps - steps.mean()) <= 1e-9 * steps.mean()))
 
 
-def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, chunk: int = 1024):
+def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, chunk: int | None = None):
     """A compiled `velocity -> force` function for repeated solves of one model.
 
     The model and the grid are compiled in as constants, so XLA folds everything that does
@@ -442,14 +442,16 @@ def force_solver(model: DroneStrikeModel, ts, *, uniform: bool | None = None, ch
     `jax.jit`'s dispatch. Build a new solver for another model (or use [`solve`][], which
     takes the model as an argument, for gradients and sweeps over model inputs).
     `velocity` [m/s] is a scalar or an array of shape `(n,)` (`vmap`ped in chunks of
-    `chunk`); the result is the force [N] on `ts` (for an array of velocities a NumPy array
-    `(n, len(ts))`: the chunks are joined on the host, which on a CPU costs a fifth of what
-    joining them as a JAX array does), NaN where a solve failed: use
-    [`simulate`][dsm_jax.simulate] for checked results.
+    `chunk` curves; by default, on a CPU, 64 with Dopri5 and 128 with the quadrature, which
+    keep the working arrays in cache, and 1,024 on an accelerator); the result is the force
+    [N] on `ts` (for an array of velocities a NumPy array `(n, len(ts))`: the chunks are
+    joined on the host, which on a CPU costs a fifth of what joining them as a JAX array
+    does), NaN where a solve failed: use [`simulate`][dsm_jax.simulate] for checked results.
     """
     ts = jnp.asarray(ts, dtype=model.projectile.length.dtype)
     if uniform is None:
         uniform = is_uniform(np.asarray(ts))
+    chunk = curve_chunk(model) if chunk is None else chunk
 
     def one(velocity):
         sol = solve(model, velocity, ts, uniform=uniform)
