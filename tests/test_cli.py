@@ -164,3 +164,21 @@ def test_calibrate_output_naming_a_file(tmp_path, capsys):
     (tmp_path / "out").write_text("")
     assert main(["calibrate", str(study)]) == 2
     assert "study.output" in capsys.readouterr().err
+
+
+def test_executable_exits_with_the_command_code(tmp_path):
+    """`python -m dsm_jax._cli.main` (the executable's path, `console`): the command's exit code
+    and its message, a clean run's outputs written in full."""
+    import subprocess
+    import sys
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "dsm_jax._cli.main", *args], capture_output=True, text=True)
+
+    bad = run("predict", "--preset", "no_such_preset")
+    assert bad.returncode == 2
+    assert bad.stderr.startswith("error:") and "no_such_preset" in bad.stderr
+    out = tmp_path / "k6.csv"
+    good = run("predict", EXAMPLE, "--out", str(out))
+    assert good.returncode == 0, good.stderr
+    assert len(read_csv(out)[1]) == 1501
