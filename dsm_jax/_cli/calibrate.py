@@ -4,7 +4,7 @@ import warnings
 from pathlib import Path
 
 from .._errors import ConfigError
-from .common import print_warnings
+from .common import prefetch_figures, print_warnings
 
 
 def run(args) -> int:
@@ -13,6 +13,7 @@ def run(args) -> int:
     from .._io.outputs import check_folder
 
     study = load_study(args.study)
+    prefetch_figures()
     if getattr(args, "posterior", False) and study.fit.method != "nuts":
         import dataclasses
 

@@ -2,8 +2,10 @@
 messages put in the command line's terms (flags, not Python arguments)."""
 
 import contextlib
+import importlib
 import re
 import sys
+import threading
 from collections.abc import Iterator
 
 from .._errors import ConfigError
@@ -16,6 +18,14 @@ def scenario(args):
     if (args.config is None) == (args.preset is None):
         raise ConfigError("give either CONFIG.toml or --preset NAME (not both, not neither)")
     return preset(args.preset) if args.preset else load_config(args.config)
+
+
+def prefetch_figures() -> None:
+    """Import matplotlib (figures, the Agg canvas) in a background thread, for a command that
+    draws only at its end: the import (0.5 s) then runs while the solves hold no interpreter
+    lock, instead of after them."""
+    modules = ("matplotlib.figure", "matplotlib.backends.backend_agg")
+    threading.Thread(target=lambda: [importlib.import_module(m) for m in modules], daemon=True).start()
 
 
 def print_warnings(caught) -> None:

@@ -4,7 +4,7 @@ import json
 import sys
 import warnings
 
-from .common import flag_terms, in_flags, scenario
+from .common import flag_terms, in_flags, prefetch_figures, scenario
 
 #: The Python arguments of `read_curve` and `compare` that are flags here.
 FLAGS = {
@@ -25,6 +25,7 @@ def run(args) -> int:
     sc = scenario(args)
     if args.plot is not None:
         check_plot(args.plot, args.force, "--plot")
+        prefetch_figures()
     flags = {**FLAGS, "velocity": "--velocity"} if args.velocity else FLAGS
     options = {k: v for k, v in (("unit_system", args.unit_system),) if v is not None}
     velocity = args.velocity[0] if args.velocity else None

@@ -5,7 +5,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .common import flag_terms, print_warnings, scenario
+from .common import flag_terms, prefetch_figures, print_warnings, scenario
 
 
 def write_csv(path, prediction) -> None:
@@ -66,6 +66,7 @@ def run(args) -> int:
         check_file(args.out, args.force, "--out")
     if args.plot is not None:
         check_plot(args.plot, args.force, "--plot")
+        prefetch_figures()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ValidityWarning)
         warnings.simplefilter("always", DurationWarning)

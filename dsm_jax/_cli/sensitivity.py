@@ -5,12 +5,14 @@ import warnings
 from pathlib import Path
 
 from .._errors import ConfigError
+from .common import prefetch_figures
 
 
 def run(args) -> int:
     from .._io.sensitivity_study import check_outputs, load_sensitivity_study, run_sensitivity_study
 
     study = load_sensitivity_study(args.study)
+    prefetch_figures()
     output = Path(args.output) if args.output else study.output
     if output is None:
         raise ConfigError("sensitivity.output: missing; give it in [sensitivity] or pass --output FILE")

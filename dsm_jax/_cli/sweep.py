@@ -6,7 +6,7 @@ import warnings
 from pathlib import Path
 
 from .._errors import ConfigError
-from .common import print_warnings
+from .common import prefetch_figures, print_warnings
 
 
 def write_plots(args, table) -> None:
@@ -49,6 +49,8 @@ def run(args) -> int:
             check_plot(path, args.force, f"--{option}")
     if args.heatmap is not None and len(study.names) < 2:
         raise ConfigError(f"--heatmap: needs two varied inputs (the study varies {list(study.names)})")
+    if args.plot is not None or args.heatmap is not None:
+        prefetch_figures()
     start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
