@@ -173,7 +173,9 @@ def test_executable_exits_with_the_command_code(tmp_path):
     import sys
 
     def run(*args):
-        return subprocess.run([sys.executable, "-m", "dsm_jax._cli.main", *args], capture_output=True, text=True)
+        return subprocess.run(
+            [sys.executable, "-m", "dsm_jax._cli.main", *args], capture_output=True, text=True
+        )
 
     bad = run("predict", "--preset", "no_such_preset")
     assert bad.returncode == 2
