@@ -14,9 +14,9 @@ import numpy as np
 #: [`simulate`][dsm_jax.simulate]) on a CPU, by `model.solver`. A chunk whose working arrays
 #: stay in the processor's cache runs faster per curve than a long one: on the 2-core VM of
 #: benchmarks/README.md (2 MiB L2 a core, 32 MiB L3), 2,001 output points, the substitute
-#: structure took 102-108 us a curve in chunks of 64-128 against 157-172 us in chunks of 1,024
-#: (Dopri5; on the plate 219-244 against 304-306 us), the quadrature 40-46 against 55-60 us
-#: in chunks of 128. Other devices keep [`DEVICE_CHUNK`][].
+#: structure took 102-113 us a curve in chunks of 64-128 against 153-174 us in chunks of 1,024
+#: (Dopri5; on the plate 219-244 against 304-307 us), the quadrature 35-48 us in chunks of
+#: 128-256 against 50-60 us. Other devices keep [`DEVICE_CHUNK`][].
 CPU_CHUNKS = {"dopri5": 64, "quadrature": 128}
 #: Curves per compiled call on an accelerator, which needs wide batches to fill.
 DEVICE_CHUNK = 1024
