@@ -223,30 +223,37 @@ def classify_velocities(
             "must lie in [0, 1]): check contact_duration, stiffness and mass"
         )
 
-    def at(values, j):
-        return None if values is None else np.broadcast_to(values, velocities.shape)[j]
+    def each(values):
+        """`values` broadcast over the velocities, as a list (`None` stays `None` for each)."""
+        if values is None:
+            return [None] * velocities.size
+        return np.broadcast_to(values, velocities.shape).tolist()
 
+    lo, hi = VELOCITY_RANGE
+    rows = zip(
+        velocities.tolist(),
+        *(each(x) for x in (rules.below_v_ls, rules.above_v50, rules.hard_on_rigid, rules.outside_range)),
+        *(each(x) for x in (rules.soft, rules.koechlin_potapov, rules.perforates)),
+        strict=True,
+    )
     out = []
-    for j, velocity in enumerate(velocities.tolist()):
+    for velocity, below, above, hard_on_rigid, outside, soft, kp, perforates in rows:
         reasons = []
-        if at(rules.below_v_ls, j):
+        if below:
             reasons.append(
                 f"v_i = {velocity:.4g} m/s is below the lower limit velocity v_ls = {v_ls:.4g} m/s"
             )
-        if at(rules.above_v50, j):
+        if above:
             reasons.append(f"v_i = {velocity:.4g} m/s is above the ballistic limit v_50 = {v50:.4g} m/s")
-        if at(rules.hard_on_rigid, j):
+        if hard_on_rigid:
             reasons.append("the criteria classify the impact as hard, but the target is rigid (soft model)")
-        outside = bool(at(rules.outside_range, j))
         if outside:
-            lo, hi = VELOCITY_RANGE
             reasons.append(f"v_i = {velocity:.4g} m/s is outside the model's stated range {lo:g}-{hi:g} m/s")
         reasons += restitution_reason
-        kp, perforates = at(rules.koechlin_potapov, j), at(rules.perforates, j)
         out.append(
             Classification(
                 velocity=velocity,
-                impact="soft" if at(rules.soft, j) else "hard",
+                impact="soft" if soft else "hard",
                 basis=basis,
                 koechlin_potapov=None if kp is None else float(kp),
                 perforates=None if perforates is None else bool(perforates),

@@ -33,7 +33,7 @@ def in_chunks(fn, xs, chunk: int, *, ragged: bool = True, sharding=None, host: b
     """`fn` (vmapped over the leading axis) applied to `xs` chunk by chunk.
 
     - `xs`: an array or a pytree of arrays sharing their leading (case) axis of size `n`;
-      `fn` gets one chunk of the same structure.
+      `fn` gets one chunk of the same structure (NumPy arrays are sliced as NumPy arrays).
     - `chunk`: cases per call; the last chunk is padded by repeating the last case and the
       padding is cut from the result.
     - `ragged`: a batch of at most `chunk` cases is passed as is (one call, no padding);
@@ -43,13 +43,18 @@ def in_chunks(fn, xs, chunk: int, *, ragged: bool = True, sharding=None, host: b
       device keeps busy, device memory stays bounded) and return NumPy arrays.
     - `on_chunk`: called with the number of real (unpadded) cases of each finished chunk.
     """
-    xs = jax.tree.map(jnp.asarray, xs)
+    xs = jax.tree.map(lambda x: x if isinstance(x, np.ndarray) else jnp.asarray(x), xs)
     n = jax.tree.leaves(xs)[0].shape[0]
     if ragged and n <= chunk:
         chunk = n
     pad = (-n) % chunk
+
+    def padded(x):  # NumPy inputs stay NumPy: slicing them dispatches nothing
+        lib = np if isinstance(x, np.ndarray) else jnp
+        return lib.concatenate([x, lib.repeat(x[-1:], pad, axis=0)])
+
     if pad:
-        xs = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), xs)
+        xs = jax.tree.map(padded, xs)
     concatenate = np.concatenate if host else jnp.concatenate
     parts = []
     pending = None

@@ -287,20 +287,27 @@ class _Checks(eqx.Module):
     out_of_steps: jnp.ndarray  # the solve stopped at max_steps
 
 
-def _solve_and_check(model, velocity, ts, uniform: bool):
-    """The solution, its [`_Checks`][] and the model's [`model_figures`][] (one program)."""
+def _solve_and_check(model, velocity, ts, uniform: bool, batched: bool):
+    """The solution, its [`_Checks`][] and the model's [`model_figures`][] (one program).
+
+    In a batch (`batched`) the solution comes without its grid `ts` and without the
+    figures: neither depends on the velocity, and repeated per curve they cost a tenth of
+    the solve. The caller puts `ts` back and the classification computes the figures once.
+    """
     sol = solve(model, velocity, ts, uniform=uniform)
     checks = _Checks(
         running=still_running(model, sol),
         succeeded=diffrax.is_successful(sol.result) & jnp.all(jnp.isfinite(sol.force)),
         out_of_steps=sol.result == diffrax.RESULTS.max_steps_reached,
     )
+    if batched:
+        return dataclasses.replace(sol, ts=None), checks
     return sol, checks, model_figures(model)
 
 
 @functools.cache
 def _compiled(batched: bool, uniform: bool):
-    one = functools.partial(_solve_and_check, uniform=uniform)
+    one = functools.partial(_solve_and_check, uniform=uniform, batched=batched)
     name = f"simulate/batched={batched}/uniform={uniform}"
     if batched:
         return filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)), kept=name)
@@ -440,8 +447,8 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
     ts_in = np.asarray(ts, dtype=dtype)  # numpy in: jit's own transfer, no eager jnp.asarray
 
     def solved(model, v):
-        if v.ndim == 1:
-            return in_chunks(lambda x: run(model, x, ts_in), jnp.asarray(v, dtype=dtype), chunk)
+        if v.ndim == 1:  # joined on the host: the NumPy arrays the Prediction holds anyway
+            return in_chunks(lambda x: run(model, x, ts_in), np.asarray(v, dtype=dtype), chunk, host=True)
         return run(model, np.asarray(v, dtype=dtype), ts_in)
 
     def solve_again(more, rows):
@@ -451,9 +458,11 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
         return solved(more, v[rows] if v.ndim else v)
 
     first = solved(model, v)
-    sol, checks, figures = solved_again(model, first, first[1].out_of_steps, solve_again)
-    if v.ndim:  # the model's figures, repeated by the vmap: the first case's
-        figures = jax.tree.map(lambda x: x[0], figures)
+    sol, checks, *figures = solved_again(model, first, first[1].out_of_steps, solve_again)
+    if v.ndim:
+        sol, figures = dataclasses.replace(sol, ts=np.asarray(ts)), None
+    else:
+        figures = figures[0]
     _raise_failures(sol, checks.succeeded, v, scenario.name, model)
     classes = classify_velocities(model, scenario.classification, v, figures)
     if warn:
