@@ -182,39 +182,55 @@ def _local_max(g, ts, i):
     partial one, `g' = 0`), the time by the implicit function, `dt* = -d(g') / g''`. Where
     the maximum sits at a kink or jump (a pulse start, a burst-load step, `t = 0`), the
     best sample is taken, at a fixed time.
+
+    The search carries no derivatives, and `g` appears in the program three times (the
+    samples, the loop's second order, the optimum's first order): each copy costs compile
+    time, and no transformation of the solve (`jvp`, `grad`) differentiates the search.
     """
     n = ts.shape[0]
     lo, hi = ts[jnp.maximum(i - 1, 0)], ts[jnp.minimum(i + 1, n - 1)]
     m = 2 * _SUBSAMPLES
     grid = jax.lax.stop_gradient(lo + (hi - lo) * jnp.linspace(0.0, 1.0, m + 1, dtype=ts.dtype))
-    values = g(grid)
-    j = jnp.argmax(values)
-    a, b = grid[jnp.maximum(j - 1, 0)], grid[jnp.minimum(j + 1, m)]
+
+    def held(fn, *example):
+        """`fn` with what it closes over held constant (no derivatives flow through it)."""
+        converted, consts = jax.closure_convert(fn, *example)
+        consts = jax.lax.stop_gradient(consts)
+        return lambda *args: converted(*args, *consts)
 
     def one(t):
         return g(t[None])[0]
+
+    search = held(one, grid[0])
+    values = held(g, grid)(grid)
+    j = jnp.argmax(values)
+    a, b = grid[jnp.maximum(j - 1, 0)], grid[jnp.minimum(j + 1, m)]
 
     def at(t):
         """`g`, `g'` and `g''` at `t` (nested `jvp`s: one trace for all three)."""
 
         def first(t):
-            return jax.jvp(one, (t,), (jnp.ones_like(t),))
+            return jax.jvp(search, (t,), (jnp.ones_like(t),))
 
         (value, g1), (_, g2) = jax.jvp(first, (t,), (jnp.ones_like(t),))
         return value, g1, g2
 
-    def newton(_, carry):  # a loop, not unrolled: its body is traced once
+    def newton(_, carry):  # a loop, not unrolled: the second-order `at` is traced once
         t, _, g1, g2 = carry
         t = jnp.clip(t - g1 / jnp.where(g2 < 0, g2, -jnp.inf), a, b)
         return (t, *at(t))
 
+    # The first pass only evaluates at the best sample (g' = 0, g'' = -1: no move).
     start = jax.lax.stop_gradient(grid[j])
-    t, g_t, g1, g2 = jax.lax.stop_gradient(jax.lax.fori_loop(0, _NEWTON, newton, (start, *at(start))))
+    init = (start, values[j], jnp.zeros_like(start), -jnp.ones_like(start))
+    t, g_t, g1, g2 = jax.lax.fori_loop(0, _NEWTON + 1, newton, init)
     interior = (g2 < 0) & (t > a) & (t < b) & (jnp.abs(g1) * (b - a) <= 1e-6 * jnp.abs(values[j]) + 1e-300)
-    interior = jax.lax.stop_gradient(interior & (g_t >= values[j]))
-    t_star = jax.lax.stop_gradient(jnp.where(interior, t, grid[j]))
-    value, g1, g2 = at(t_star)
-    curvature = jax.lax.stop_gradient(jnp.where(interior, g2, -1.0))
+    interior = interior & (g_t >= values[j])
+    t_star = jnp.where(interior, t, grid[j])
+    # The value and slope that carry the derivatives need first order only: the curvature
+    # at the optimum is the loop's, held fixed.
+    value, g1 = jax.jvp(one, (t_star,), (jnp.ones_like(t_star),))
+    curvature = jnp.where(interior, g2, -1.0)
     time = jnp.where(interior, t_star - g1 / curvature, t_star)
     return value, time
 
