@@ -12,6 +12,7 @@ recompile.
 """
 
 import math
+import pickle
 from pathlib import Path
 
 import equinox as eqx
@@ -159,6 +160,31 @@ def test_no_retrace_when_only_values_change(ts_sub, sub_rigid, sub_plate):
             damping,
         )
         peak_hard(plate, jnp.asarray(K6_VELOCITY), ts_sub)
+
+
+@pytest.mark.slow
+def test_curves_are_solved_for_when_read(k6_scenario, solve_jit):
+    """s, v, y of a prediction, solved for when first read (also after pickling) or returned
+    at once with `curves=True`, are those of `solve`, for one velocity and a batch; until
+    read, the solution holds none of them."""
+    from dsm_jax._solver.simulate import CURVES
+
+    scenario, ts = k6_scenario, K6_TS
+    single = solve_jit(scenario.model, jnp.asarray(VELOCITIES[2]), jnp.asarray(ts))
+    for velocity in (VELOCITIES, float(VELOCITIES[2])):
+        lazy = dsm_jax.simulate(scenario, velocity=velocity, ts=ts, warn=False)
+        assert all(getattr(lazy.solution, name) is None for name in CURVES)
+        pickled = pickle.loads(pickle.dumps(lazy))
+        eager = dsm_jax.simulate(scenario, velocity=velocity, ts=ts, warn=False, curves=True)
+        for name in CURVES:
+            got = getattr(lazy, name)
+            assert got.shape == lazy.force.shape, name
+            np.testing.assert_array_equal(got, getattr(eager, name))
+            np.testing.assert_array_equal(getattr(pickled, name), got)
+            want = np.asarray(getattr(single, name))
+            scale = max(float(np.max(np.abs(want))), 1e-300)
+            row = got[2] if got.ndim == 2 else got  # VELOCITIES[2]
+            np.testing.assert_allclose(row, want, rtol=0, atol=ROUND_OFF * scale)
 
 
 @pytest.mark.slow

@@ -85,6 +85,7 @@ def test_a_solve_out_of_steps_is_solved_again_with_more(scenario):
         got, want = dsm_jax.simulate(few, velocity=velocity), dsm_jax.simulate(enough, velocity=velocity)
         np.testing.assert_array_equal(got.force, want.force)
         np.testing.assert_array_equal(got.peak_force, want.peak_force)
+        np.testing.assert_array_equal(got.crushed_length, want.crushed_length)  # read later: solved again
     got = dsm_jax.evaluate_cases(few, ["velocity"], v[:, None])
     want = dsm_jax.evaluate_cases(enough, ["velocity"], v[:, None])
     for key in ("peak_force_N", "impulse_Ns", "status"):

@@ -137,7 +137,7 @@ def _export(fn, treedef, static, avals, path: Path):
 def keep(fn, name: str):
     """`fn`, to be traced inside a `jit`, running a program kept on disk when there is one.
 
-    `name` identifies `fn` and every value it closes over (e.g. `"simulate/batched=True/uniform=True"`).
+    `name` identifies `fn` and every value it closes over (e.g. `"simulate/batched=True/uniform=True/curves=False"`).
     Without a programs folder (`DSM_JAX_CACHE_DIR=off`), or for arguments that cannot be
     keyed, `fn` is traced as usual.
     """

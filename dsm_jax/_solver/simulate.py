@@ -6,6 +6,7 @@ import math
 import os
 import re
 import warnings
+from collections.abc import Callable
 
 import diffrax
 import equinox as eqx
@@ -24,6 +25,8 @@ from .summary import OUTPUT_FIELDS
 
 #: Arrays on the output grid kept per case in a [`Prediction`][]: force, s, v, y.
 KEPT_ARRAYS = 4
+#: The curves of an [`ImpactSolution`][] besides the force: `s(t)` [m], `v(t)` [m/s], `y(t)` [m].
+CURVES = ("crushed_length", "relative_velocity", "target_displacement")
 #: Float64 words of working memory per output time and case while solving: the
 #: interpolation of the steps onto the grid and its temporaries (the issue-15 measurement,
 #: 20.9 GB for one case of 10^8 samples, is about 26 words per sample).
@@ -191,6 +194,11 @@ class Prediction:
 
     For several velocities every array has a leading axis of length `n`; `ts` is shared.
     `solution` holds the raw [`ImpactSolution`][], `classification` one entry per velocity.
+
+    The curves `crushed_length`, `relative_velocity` and `target_displacement` are solved
+    for on first access (the same solve again, returning them), unless
+    `simulate(..., curves=True)` returned them at once; until then `solution` holds `None`
+    for them.
     """
 
     velocity: np.ndarray
@@ -199,10 +207,16 @@ class Prediction:
     solution: ImpactSolution
     classification: tuple
     component_names: tuple[str, ...]
+    _curves: Callable[[], dict] | None = dataclasses.field(default=None, repr=False, compare=False)
+    _solved_curves: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def __getattr__(self, name):
-        if name.startswith("__"):
+        if name.startswith("_"):
             raise AttributeError(name)
+        if name in CURVES and self._curves is not None:
+            if not self._solved_curves:
+                self._solved_curves.update(self._curves())
+            return self._solved_curves[name]
         try:
             return np.asarray(getattr(self.solution, name))
         except AttributeError:
@@ -287,12 +301,14 @@ class _Checks(eqx.Module):
     out_of_steps: jnp.ndarray  # the solve stopped at max_steps
 
 
-def _solve_and_check(model, velocity, ts, uniform: bool, batched: bool):
+def _solve_and_check(model, velocity, ts, uniform: bool, batched: bool, curves: bool):
     """The solution, its [`_Checks`][] and the model's [`model_figures`][] (one program).
 
-    In a batch (`batched`) the solution comes without its grid `ts` and without the
-    figures: neither depends on the velocity, and repeated per curve they cost a tenth of
-    the solve. The caller puts `ts` back and the classification computes the figures once.
+    Without `curves` the solution's [`CURVES`][] are `None`: written out on every output time
+    they cost a fifth of a batch's solve. In a batch (`batched`) the solution comes without
+    its grid `ts` and without the figures: neither depends on the velocity, and repeated per
+    curve they cost a tenth of the solve. The caller puts `ts` back and the classification
+    computes the figures once.
     """
     sol = solve(model, velocity, ts, uniform=uniform)
     checks = _Checks(
@@ -300,15 +316,17 @@ def _solve_and_check(model, velocity, ts, uniform: bool, batched: bool):
         succeeded=diffrax.is_successful(sol.result) & jnp.all(jnp.isfinite(sol.force)),
         out_of_steps=sol.result == diffrax.RESULTS.max_steps_reached,
     )
+    if not curves:
+        sol = dataclasses.replace(sol, **dict.fromkeys(CURVES))
     if batched:
         return dataclasses.replace(sol, ts=None), checks
     return sol, checks, model_figures(model)
 
 
 @functools.cache
-def _compiled(batched: bool, uniform: bool):
-    one = functools.partial(_solve_and_check, uniform=uniform, batched=batched)
-    name = f"simulate/batched={batched}/uniform={uniform}"
+def _compiled(batched: bool, uniform: bool, curves: bool):
+    one = functools.partial(_solve_and_check, uniform=uniform, batched=batched, curves=curves)
+    name = f"simulate/batched={batched}/uniform={uniform}/curves={curves}"
     if batched:
         return filter_jit(eqx.filter_vmap(one, in_axes=(None, 0, None)), kept=name)
     return filter_jit(one, kept=name)
@@ -412,7 +430,37 @@ def _warn_truncated(running, velocities, ts) -> None:
         )
 
 
-def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, max_memory=None) -> Prediction:
+def _solve_checked(model, v, ts, *, uniform, curves, chunk, samples, where, max_memory):
+    """`(solution, checks, *figures)` of [`_solve_and_check`][] for the velocities `v` (NumPy,
+    a scalar or `(n,)`, in chunks of `chunk`) on the grid `ts` (NumPy, the model's dtype),
+    after the second try of the cases that ran out of steps (the memory guard run first)."""
+
+    def solved(model, v):
+        run = _compiled(v.ndim == 1, uniform, curves)
+        v = np.asarray(v, dtype=ts.dtype)  # numpy in: jit's own transfer, no eager jnp.asarray
+        if v.ndim == 1:  # joined on the host: the NumPy arrays the Prediction holds anyway
+            return in_chunks(lambda x: run(model, x, ts), v, chunk, host=True)
+        return run(model, v, ts)
+
+    def solve_again(more, rows):
+        check_memory(
+            more, int(rows.sum()), samples, chunk=chunk, kept=KEPT_ARRAYS, max_memory=max_memory, where=where
+        )
+        return solved(more, v[rows] if v.ndim else v)
+
+    first = solved(model, v)
+    return solved_again(model, first, first[1].out_of_steps, solve_again)
+
+
+def _curves(model, v, ts, **options) -> dict:
+    """The [`CURVES`][] (NumPy) of [`_solve_checked`][]: the same solve, returning them."""
+    sol = _solve_checked(model, v, ts, curves=True, **options)[0]
+    return {name: np.asarray(getattr(sol, name)) for name in CURVES}
+
+
+def simulate(
+    scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, max_memory=None, curves: bool = False
+) -> Prediction:
     """Predict the contact force-time curve(s) of a scenario.
 
     **Arguments:**
@@ -425,6 +473,9 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
       the model's stated 20-150 m/s, or a half-sine restitution outside `[0, 1]`).
     - `max_memory`: memory limit [bytes, or a text like `"8 GB"`] of the guard run before
       any solve (default `$DSM_JAX_MAX_MEMORY`, else half the machine's memory).
+    - `curves`: return `s(t)`, `v(t)`, `y(t)` from the same solve. By default they are
+      solved for when first read from the prediction: most uses need the force and the
+      diagnostics only, and the curves add a fifth to a batch's solve.
 
     **Returns:** a [`Prediction`][] with `ts`, `force` (N, shape `(len(ts),)` or
     `(n, len(ts))`) and the diagnostics.
@@ -442,23 +493,9 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
     chunk = curve_chunk(model)  # velocities per compiled call: bounds memory, one program for any n
     check_memory(model, v.size, samples, chunk=chunk, kept=KEPT_ARRAYS, max_memory=max_memory, where=where)
     ts = np.linspace(0.0, duration, samples) if ts is None else _check_times(ts)
-    dtype = np.dtype(model.projectile.length.dtype)
-    run = _compiled(v.ndim == 1, is_uniform(ts))
-    ts_in = np.asarray(ts, dtype=dtype)  # numpy in: jit's own transfer, no eager jnp.asarray
-
-    def solved(model, v):
-        if v.ndim == 1:  # joined on the host: the NumPy arrays the Prediction holds anyway
-            return in_chunks(lambda x: run(model, x, ts_in), np.asarray(v, dtype=dtype), chunk, host=True)
-        return run(model, np.asarray(v, dtype=dtype), ts_in)
-
-    def solve_again(more, rows):
-        check_memory(
-            more, int(rows.sum()), samples, chunk=chunk, kept=KEPT_ARRAYS, max_memory=max_memory, where=where
-        )
-        return solved(more, v[rows] if v.ndim else v)
-
-    first = solved(model, v)
-    sol, checks, *figures = solved_again(model, first, first[1].out_of_steps, solve_again)
+    ts_in = np.asarray(ts, dtype=np.dtype(model.projectile.length.dtype))
+    options = dict(uniform=is_uniform(ts), chunk=chunk, samples=samples, where=where, max_memory=max_memory)
+    sol, checks, *figures = _solve_checked(model, v, ts_in, curves=curves, **options)
     if v.ndim:
         sol, figures = dataclasses.replace(sol, ts=np.asarray(ts)), None
     else:
@@ -476,6 +513,7 @@ def simulate(scenario: Scenario, velocity=None, ts=None, *, warn: bool = True, m
         solution=sol,
         classification=classes,
         component_names=model.projectile.components.names,
+        _curves=None if curves else functools.partial(_curves, model, v, ts_in, **options),
     )
 
 
