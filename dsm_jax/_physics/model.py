@@ -359,7 +359,7 @@ class DroneStrikeModel(eqx.Module):
             behind = behind.at[pos[i]].add(F[pos[j]])
         mass = comp.mass[jnp.asarray(comp.elastic_plastic, dtype=int)]
         dp = r - base_r
-        dr = (1.0 - hit_b) * dv + hit_b * ((behind - F) / mass - frame)
+        dr = (1.0 - hit_b) * dv + hit_b * ((behind - F) * (1.0 / mass) - frame)
         # d follows the unloading (dp < 0) and returns to 0 on re-loading; it stays 0 while
         # the body is loaded on its envelope (d = 0, dp > 0). The switch is smoothed over a
         # share of the elastic overlap F_y / k_el: re-loading (a body pushed back onto the
@@ -395,7 +395,7 @@ class DroneStrikeModel(eqx.Module):
         ends), so the clip is exact and adds no smoothing error.
         """
         comp = self.projectile.components
-        phase = jnp.clip(tau / comp.duration, 0.0, 1.0)
+        phase = jnp.clip(tau * (1.0 / comp.duration), 0.0, 1.0)
         return V * jnp.sqrt(comp.stiffness * comp.mass) * _sin_pi(phase)
 
     def _unpack(self, state):
@@ -447,7 +447,7 @@ class DroneStrikeModel(eqx.Module):
         if self.hard:
             tgt = self.target
             load = aim + self._wall_load(self.pulses(tau, V), p, d) if self.target_load == "full" else aim
-            dw = (f * load - tgt.damping * w - tgt.stiffness * y) / tgt.mass
+            dw = (f * load - tgt.damping * w - tgt.stiffness * y) * (1.0 / tgt.mass)
             dv = decel - f * dw
             motion = [v * alive, decel, w, dw, ending]
             frame = f * dw
@@ -465,7 +465,7 @@ class DroneStrikeModel(eqx.Module):
     def scaled_vector_field(self, t, x, args):
         """The vector field in scaled variables (for diffrax); `args = (v_i, *self.scales(v_i))`."""
         velocity, scale, time = args
-        return self.rates(x * scale, velocity) * time / scale
+        return self.rates(x * scale, velocity) * (time / scale)  # a factor fixed for the solve
 
     def force(self, state, velocity):
         """Normal contact force `P = f (P_c + mu v^2 + sum of component loads)` [N] at a

@@ -109,7 +109,7 @@ class FragmentingStructure(eqx.Module):
     def _linear(self, s, lo_value, hi_value):
         s = jnp.asarray(s)[..., None]
         inside = (s >= self.lo) & (s < self.hi)
-        frac = (s - self.lo) / (self.hi - self.lo)
+        frac = (s - self.lo) * (1.0 / (self.hi - self.lo))  # a reciprocal: computed once in a solve
         return jnp.sum(jnp.where(inside, lo_value + (hi_value - lo_value) * frac, 0.0), axis=-1)
 
     def mass_per_length(self, s):
