@@ -309,8 +309,12 @@ class DroneStrikeModel(eqx.Module):
         width = self.smoothing * self.projectile.length
         hit = smooth_step(s - self.contact_thresholds(), width)
         if self.n_bodies:
-            idx = jnp.asarray(self.projectile.components.elastic_plastic, dtype=int)
-            hit = hit.at[idx].set(smooth_step(p + d, width))
+            # Assembled from static slices: a scatter would be a kernel of its own at every stage.
+            body = smooth_step(p + d, width)
+            pos = {c: k for k, c in enumerate(self.projectile.components.elastic_plastic)}
+            hit = jnp.stack(
+                [body[..., pos[c]] if c in pos else hit[..., c] for c in range(hit.shape[-1])], axis=-1
+            )
         return hit
 
     def body_laws(self):
